@@ -1,0 +1,165 @@
+"""The batched, exact TinyPhysics simulator: many rows in lockstep, one model call per step."""
+
+import copy
+from typing import NamedTuple
+
+import numpy as np
+
+from sb3_agc.sim.constants import (
+    BINS,
+    CONTEXT_LENGTH,
+    CONTROL_START_IDX,
+    COST_END_IDX,
+    DEL_T,
+    FUTURE_PLAN_STEPS,
+    LAT_ACCEL_COST_MULTIPLIER,
+    MAX_ACC_DELTA,
+    STEER_RANGE,
+    TEMPERATURE,
+    encode,
+)
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.segments import SegmentBatch
+
+# Weights that split the official total cost into per-step terms over the cost window.
+LATACCEL_WEIGHT = LAT_ACCEL_COST_MULTIPLIER * 100 / (COST_END_IDX - CONTROL_START_IDX)
+JERK_WEIGHT = 100 / (COST_END_IDX - CONTROL_START_IDX - 1) / DEL_T**2
+
+
+class State(NamedTuple):
+    """The vehicle state handed to a controller (arrays in the batched form, floats in the official one)."""
+
+    roll_lataccel: np.ndarray
+    v_ego: np.ndarray
+    a_ego: np.ndarray
+
+
+class FuturePlan(NamedTuple):
+    """The next rows' plan, ``t+1 .. t+49`` (``[rows, 49]`` arrays in the batched form, lists in the official one)."""
+
+    lataccel: np.ndarray
+    roll_lataccel: np.ndarray
+    v_ego: np.ndarray
+    a_ego: np.ndarray
+
+
+def softmax(x: np.ndarray) -> np.ndarray:
+    """The official softmax over the last axis, in the input's dtype."""
+    e = np.exp(x - np.max(x, axis=-1, keepdims=True))
+    return e / np.sum(e, axis=-1, keepdims=True)
+
+
+class BatchSim:
+    """Rows of segments stepped in lockstep from step CONTEXT_LENGTH on, each bit-identical to the official rollout.
+
+    Every history is a ``[rows, T]`` array indexed by step; ``t`` is the next step to simulate. Each row draws its
+    token from its segment's official RNG stream, unless the batch is a branch, which draws from its own generator.
+
+    :param model: the TinyPhysics model
+    :param data: the segments the rows refer to
+    :param seg: for each row, the index of its segment in ``data`` (default: one row per segment)
+    """
+
+    def __init__(self, model: PhysicsModel, data: SegmentBatch, seg: np.ndarray | None = None):
+        self.model = model
+        self.data = data
+        self.seg = np.arange(len(data.names)) if seg is None else np.asarray(seg)
+        shape = (len(self.seg), data.target.shape[1])
+        self.action = np.zeros(shape)
+        self.lataccel = np.zeros(shape)
+        self.tokens = np.zeros(shape, dtype=np.int64)
+        head = slice(0, CONTEXT_LENGTH)
+        self.action[:, head] = data.steer[self.seg, head]
+        self.lataccel[:, head] = data.target[self.seg, head]
+        self.tokens[:, head] = encode(self.lataccel[:, head])
+        self.t = CONTEXT_LENGTH
+        self.rng: np.random.Generator | None = None
+
+    def __len__(self) -> int:
+        return len(self.seg)
+
+    @property
+    def current(self) -> np.ndarray:
+        """The current lateral acceleration of each row (the result of step ``t - 1``)."""
+        return self.lataccel[:, self.t - 1]
+
+    def target_at(self, t: int) -> np.ndarray:
+        return self.data.target[self.seg, t]
+
+    def inputs(self) -> tuple[np.ndarray, np.ndarray, State, FuturePlan]:
+        """The official controller arguments for step ``t``: target, current lataccel, state and future plan."""
+        t, s, d = self.t, self.seg, self.data
+        plan = slice(t + 1, t + FUTURE_PLAN_STEPS)
+        state = State(d.roll_lataccel[s, t], d.v_ego[s, t], d.a_ego[s, t])
+        future = FuturePlan(d.target[s, plan], d.roll_lataccel[s, plan], d.v_ego[s, plan], d.a_ego[s, plan])
+        return d.target[s, t], self.current, state, future
+
+    def step(self, action: np.ndarray, uniforms: np.ndarray | None = None) -> np.ndarray:
+        """Play ``action`` (ignored in warm-up, where the logged steer is used) and simulate step ``t``.
+
+        :param action: one steer per row
+        :param uniforms: one draw in [0, 1) per row for the token sample; default: the row's stream
+        :return: the new current lateral acceleration of each row
+        """
+        t, s, d = self.t, self.seg, self.data
+        played = d.steer[s, t] if t < CONTROL_START_IDX else action
+        self.action[:, t] = np.clip(played, *STEER_RANGE)
+
+        window = slice(t - CONTEXT_LENGTH + 1, t + 1)
+        states = np.empty((len(s), CONTEXT_LENGTH, 4), dtype=np.float32)
+        states[..., 0] = self.action[:, window]
+        states[..., 1:] = d.states32[s, window]
+        probs = softmax(self.model.logits(states, self.tokens[:, t - CONTEXT_LENGTH : t]) / TEMPERATURE)
+
+        if uniforms is None:
+            uniforms = d.uniforms[s, t] if self.rng is None else self.rng.random(len(s))
+        # np.random.choice(p=probs): a right-sided search of one uniform in the normalised float64 CDF.
+        cdf = np.cumsum(probs.astype(np.float64), axis=1)
+        cdf /= cdf[:, -1:]
+        token = np.count_nonzero(cdf <= uniforms[:, None], axis=1)
+
+        current = self.current
+        pred = np.clip(BINS[token], current - MAX_ACC_DELTA, current + MAX_ACC_DELTA)
+        new = pred if t >= CONTROL_START_IDX else d.target[s, t]
+        self.lataccel[:, t] = new
+        self.tokens[:, t] = encode(new)
+        self.t += 1
+        return new
+
+    def step_cost(self, t: int) -> np.ndarray:
+        """Each row's share of the official total cost earned at step ``t`` (zero outside the cost window).
+
+        Summed over an episode the shares give ``total_cost`` up to float rounding.
+        """
+        if not CONTROL_START_IDX <= t < COST_END_IDX:
+            return np.zeros(len(self))
+        cost = LATACCEL_WEIGHT * (self.target_at(t) - self.lataccel[:, t]) ** 2
+        if t > CONTROL_START_IDX:
+            cost += JERK_WEIGHT * (self.lataccel[:, t] - self.lataccel[:, t - 1]) ** 2
+        return cost
+
+    def costs(self) -> dict[str, np.ndarray]:
+        """The official costs of each row; needs every step of the cost window simulated."""
+        if self.t < COST_END_IDX:
+            raise ValueError(f"costs need steps up to {COST_END_IDX - 1}; the batch is at step {self.t}")
+        window = slice(CONTROL_START_IDX, COST_END_IDX)
+        target = self.data.target[self.seg, window]
+        pred = self.lataccel[:, window]
+        lataccel_cost = np.mean((target - pred) ** 2, axis=1) * 100
+        jerk_cost = np.mean((np.diff(pred, axis=1) / DEL_T) ** 2, axis=1) * 100
+        total_cost = lataccel_cost * LAT_ACCEL_COST_MULTIPLIER + jerk_cost
+        return {"lataccel_cost": lataccel_cost, "jerk_cost": jerk_cost, "total_cost": total_cost}
+
+    def branch(self, rows: np.ndarray, rng: np.random.Generator) -> "BatchSim":
+        """A new batch holding copies of the chosen rows (repeats allowed) that draws from ``rng``.
+
+        The branch shares the read-only segment data; its histories are its own, and it never advances the segments'
+        official streams.
+        """
+        new = copy.copy(self)
+        new.seg = self.seg[rows]
+        new.action = self.action[rows]
+        new.lataccel = self.lataccel[rows]
+        new.tokens = self.tokens[rows]
+        new.rng = rng
+        return new

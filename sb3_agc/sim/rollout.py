@@ -1,0 +1,58 @@
+"""Closed-loop rollouts of a batched controller over segments, in batches of bounded size."""
+
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from sb3_agc.sim.batch import BatchSim, FuturePlan, State
+from sb3_agc.sim.constants import COST_END_IDX
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.segments import Segment, SegmentBatch, read_segment
+
+
+class BatchController(Protocol):
+    """A controller for ``n`` rows at once: the official ``update`` with arrays in place of floats."""
+
+    def update(self, target_lataccel: np.ndarray, current_lataccel: np.ndarray, state: State, future_plan: FuturePlan):
+        ...
+
+
+def rollout(sim: BatchSim, controller: BatchController, until: int = COST_END_IDX) -> BatchSim:
+    """Step ``sim`` with ``controller`` until step ``until``, calling the controller on every step, warm-up included."""
+    while sim.t < until:
+        sim.step(np.asarray(controller.update(*sim.inputs()), dtype=np.float64))
+    return sim
+
+
+def batches(items: list, size: int) -> Iterator[list]:
+    for start in range(0, len(items), size):
+        yield items[start : start + size]
+
+
+def evaluate(
+    model: PhysicsModel,
+    segments: Iterable[Path | Segment],
+    make_controller: Callable[[BatchSim], BatchController],
+    batch_size: int = 256,
+    on_batch: Callable[[list[dict]], None] | None = None,
+) -> list[dict]:
+    """The official costs of a controller on each segment, simulating ``batch_size`` segments at a time.
+
+    Only one batch's segments and histories are held at once, so thousands of segments run in bounded memory.
+
+    :param make_controller: builds a fresh controller for a new batch's rows
+    :param on_batch: called with each finished batch's results
+    :return: one ``{"name", "lataccel_cost", "jerk_cost", "total_cost"}`` per segment, in order
+    """
+    results: list[dict] = []
+    for chunk in batches(list(segments), batch_size):
+        loaded = [s if isinstance(s, Segment) else read_segment(s) for s in chunk]
+        sim = BatchSim(model, SegmentBatch.stack(loaded))
+        costs = rollout(sim, make_controller(sim)).costs()
+        done = [{"name": s.name, **{k: float(v[i]) for k, v in costs.items()}} for i, s in enumerate(loaded)]
+        results.extend(done)
+        if on_batch is not None:
+            on_batch(done)
+    return results
