@@ -15,14 +15,23 @@ from sb3_agc.sim.segments import Segment, SegmentBatch, read_segment
 class BatchController(Protocol):
     """A controller for ``n`` rows at once: the official ``update`` with arrays in place of floats."""
 
-    def update(self, target_lataccel: np.ndarray, current_lataccel: np.ndarray, state: State, future_plan: FuturePlan):
-        ...
+    def update(self, target_lataccel: np.ndarray, current_lataccel: np.ndarray, state: State, future_plan: FuturePlan): ...
 
 
-def rollout(sim: BatchSim, controller: BatchController, until: int = COST_END_IDX) -> BatchSim:
-    """Step ``sim`` with ``controller`` until step ``until``, calling the controller on every step, warm-up included."""
+def rollout(
+    sim: BatchSim,
+    controller: BatchController,
+    until: int = COST_END_IDX,
+    on_step: Callable[[int], None] | None = None,
+) -> BatchSim:
+    """Step ``sim`` with ``controller`` until step ``until``, calling the controller on every step, warm-up included.
+
+    :param on_step: called after each step with the number of rows stepped (for progress bars)
+    """
     while sim.t < until:
         sim.step(np.asarray(controller.update(*sim.inputs()), dtype=np.float64))
+        if on_step is not None:
+            on_step(len(sim))
     return sim
 
 
@@ -37,6 +46,7 @@ def evaluate(
     make_controller: Callable[[BatchSim], BatchController],
     batch_size: int = 256,
     on_batch: Callable[[list[dict]], None] | None = None,
+    on_step: Callable[[int], None] | None = None,
 ) -> list[dict]:
     """The official costs of a controller on each segment, simulating ``batch_size`` segments at a time.
 
@@ -44,13 +54,14 @@ def evaluate(
 
     :param make_controller: builds a fresh controller for a new batch's rows
     :param on_batch: called with each finished batch's results
+    :param on_step: see :func:`rollout`
     :return: one ``{"name", "lataccel_cost", "jerk_cost", "total_cost"}`` per segment, in order
     """
     results: list[dict] = []
     for chunk in batches(list(segments), batch_size):
         loaded = [s if isinstance(s, Segment) else read_segment(s) for s in chunk]
         sim = BatchSim(model, SegmentBatch.stack(loaded))
-        costs = rollout(sim, make_controller(sim)).costs()
+        costs = rollout(sim, make_controller(sim), on_step=on_step).costs()
         done = [{"name": s.name, **{k: float(v[i]) for k, v in costs.items()}} for i, s in enumerate(loaded)]
         results.extend(done)
         if on_batch is not None:

@@ -92,7 +92,7 @@ def read_segment(path: str | Path) -> Segment:
             for row, fields in enumerate(reader):
                 if len(fields) < len(header):
                     raise AGCError(f"{path}: row {row} has {len(fields)} fields, the header has {len(header)}")
-                for values, column, i in zip(columns, COLUMNS, index):
+                for values, column, i in zip(columns, COLUMNS, index, strict=True):
                     blank_ok = column == "steerCommand" and row >= CONTROL_START_IDX
                     values.append(_number(fields[i], path, row, column, blank_ok))
     except OSError as e:

@@ -1,0 +1,1 @@
+"""``agc-zoo``: evaluate, train and compare controllers on the Controls Challenge."""

@@ -1,0 +1,25 @@
+"""The ``agc-zoo`` command line: typer commands, with bad input reported in one line."""
+
+import sys
+
+import typer
+
+from agc_zoo import data
+from agc_zoo.evaluate import eval_command
+from sb3_agc.errors import AGCError
+
+app = typer.Typer(help="Expert-guided tree search and SB3 baselines on the Controls Challenge.", no_args_is_help=True)
+app.command("eval")(eval_command)
+app.add_typer(data.app, name="data")
+
+
+def main() -> None:
+    """Entry point: runs the app and turns a user error into one line on stderr and exit status 2."""
+    try:
+        app()
+    except AGCError as e:
+        print(f"agc-zoo: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        print("agc-zoo: interrupted", file=sys.stderr)
+        sys.exit(130)

@@ -1,0 +1,41 @@
+"""Console output and result files shared by the commands."""
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from sb3_agc.errors import AGCError
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+def progress_bar() -> Progress:
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
+    return Progress(*columns, console=err_console, transient=True)
+
+
+def check_writable(path: Path) -> None:
+    """Fail before any work if ``path`` cannot be written as a file."""
+    if path.is_dir():
+        raise AGCError(f"{path}: is a folder, not a file to write")
+
+
+def write_json(path: Path, payload: dict) -> None:
+    """Write ``payload`` atomically: a reader sees the old file or the whole new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w") as f:
+        json.dump(payload, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, path)
