@@ -1,0 +1,38 @@
+"""Shared fixtures: the assets come from AGC_MODEL / AGC_DATA (``.ci/run`` points them at ../shared)."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared"
+os.environ.setdefault("AGC_MODEL", str(SHARED / "models" / "tinyphysics.onnx"))
+os.environ.setdefault("AGC_DATA", str(SHARED / "data" / "segments"))
+MODEL_PATH = Path(os.environ["AGC_MODEL"])
+DATA_DIR = Path(os.environ["AGC_DATA"])
+REFERENCE = DATA_DIR.parent / "reference_costs.json"
+
+
+@pytest.fixture(autouse=True)
+def isolated_cache(tmp_path_factory, monkeypatch):
+    """Each test gets an empty user cache, so nothing reads or writes ~/.cache."""
+    monkeypatch.setenv("AGC_CACHE", str(tmp_path_factory.mktemp("cache")))
+
+
+@pytest.fixture(scope="session")
+def model():
+    from sb3_agc.sim.model import PhysicsModel
+
+    return PhysicsModel(MODEL_PATH)
+
+
+@pytest.fixture(scope="session")
+def segment_files() -> list[Path]:
+    return sorted(DATA_DIR.glob("*.csv"))
+
+
+@pytest.fixture(scope="session")
+def reference() -> dict:
+    return json.loads(REFERENCE.read_text())["costs"]
