@@ -1,0 +1,1 @@
+"""SB3 algorithm classes."""

@@ -1,0 +1,1 @@
+"""Batched guided MCTS (see the guided search issue)."""
