@@ -14,6 +14,7 @@ import tempfile
 import urllib.error
 import urllib.request
 import zipfile
+import zlib
 from pathlib import Path
 
 from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn, TransferSpeedColumn
@@ -104,6 +105,9 @@ def download_data(url: str | None = None, force: bool = False) -> Path:
     if folder.is_dir() and not force:
         return folder
     archive = download(url or os.environ.get("AGC_DATA_URL", DATA_URL), cache_dir() / f"{DATA_NAME}.zip")
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    for stale in folder.parent.glob(f".{DATA_NAME}-*"):  # left by an interrupted unpack
+        shutil.rmtree(stale, ignore_errors=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{DATA_NAME}-", dir=folder.parent))
     try:
         with zipfile.ZipFile(archive) as z:
@@ -113,7 +117,7 @@ def download_data(url: str | None = None, force: bool = False) -> Path:
             for m in members:  # flattened to base names: nothing can land outside the staging folder
                 with z.open(m) as src, open(staging / Path(m.filename).name, "wb") as dst:
                     shutil.copyfileobj(src, dst)
-    except zipfile.BadZipFile:
+    except (zipfile.BadZipFile, zlib.error, EOFError):
         shutil.rmtree(staging)
         archive.unlink()
         raise AGCError(f"{archive}: not a zip archive; run the download again") from None

@@ -1,0 +1,146 @@
+"""Bad input through the real ``agc-zoo`` console script: one line on stderr naming the culprit, no traceback."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from conftest import DATA_DIR, MODEL_PATH
+
+AGC_ZOO = shutil.which("agc-zoo", path=os.path.dirname(sys.executable))
+GOOD = "00000.csv"  # sorted before the bad file, so the error must name the bad one, not the first
+BAD = "00001.csv"
+
+
+def run_cli(*args: str, cwd: Path, data: Path | None = None) -> subprocess.CompletedProcess:
+    """Run ``agc-zoo`` with the real model in AGC_MODEL, and AGC_DATA set to ``data`` or unset."""
+    env = dict(os.environ, AGC_MODEL=str(MODEL_PATH), COLUMNS="300")
+    env.pop("AGC_DATA", None)
+    if data is not None:
+        env["AGC_DATA"] = str(data)
+    return subprocess.run([AGC_ZOO, *args], env=env, cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def segment_text() -> str:
+    return (DATA_DIR / BAD).read_text()
+
+
+def replace_field(text: str, row: int, column: str, value: str) -> str:
+    """``text`` with one field of data row ``row`` (0-based, after the header) replaced."""
+    lines = text.splitlines(keepends=True)
+    header = lines[0].strip().split(",")
+    fields = lines[row + 1].rstrip("\r\n").split(",")
+    fields[header.index(column)] = value
+    lines[row + 1] = ",".join(fields) + "\n"
+    return "".join(lines)
+
+
+def missing_column(text: str) -> str:
+    header, rest = text.split("\n", 1)
+    assert ",roll," in header
+    return header.replace(",roll,", ",bank,") + "\n" + rest
+
+
+def few_rows(text: str) -> str:
+    return "".join(text.splitlines(keepends=True)[:51])  # header and 50 rows
+
+
+BAD_FILES: dict[str, tuple[Callable[[str], str], str]] = {
+    "missing-column": (missing_column, "missing column(s) roll"),
+    "text-for-number": (lambda t: replace_field(t, 5, "vEgo", "fast"), "'fast' is not a number"),
+    "nan": (lambda t: replace_field(t, 10, "vEgo", "nan"), "not a finite number"),
+    "inf-target": (lambda t: replace_field(t, 300, "targetLateralAcceleration", "inf"), "not a finite number"),
+    "blank-early-steer": (lambda t: replace_field(t, 20, "steerCommand", ""), "steerCommand"),
+    "too-few-rows": (few_rows, "50 rows"),
+    "empty-file": (lambda t: "", "empty"),
+}
+
+
+def bad_folder(tmp_path: Path, case: str) -> tuple[Path, Path, str]:
+    """A data folder holding one good segment and one bad one: (folder, the offending path, expected words)."""
+    mutate, words = BAD_FILES[case]
+    folder = tmp_path / "data"
+    folder.mkdir()
+    shutil.copy(DATA_DIR / GOOD, folder / GOOD)
+    (folder / BAD).write_text(mutate(segment_text()))
+    return folder, folder / BAD, words
+
+
+def assert_one_line_error(result: subprocess.CompletedProcess, culprit: Path, words: str) -> None:
+    assert result.returncode != 0
+    assert "Traceback" not in result.stdout + result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("agc-zoo: error: ")
+    assert str(culprit) in lines[0]
+    assert words in lines[0]
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FILES))
+def test_bad_segment_file(case, tmp_path):
+    folder, culprit, words = bad_folder(tmp_path, case)
+    out = tmp_path / "out.json"
+    result = run_cli("eval", "pid", "--data", str(folder), "--json", str(out), cwd=tmp_path)
+    assert_one_line_error(result, culprit, words)
+    assert not out.exists()
+    assert not list(tmp_path.glob(".out.json*"))
+
+
+@pytest.mark.parametrize(
+    ("case", "words"),
+    [
+        ("empty-folder", "holds no .csv segments"),
+        ("no-csv-folder", "holds no .csv segments"),
+        ("missing-folder", "no such data folder"),
+        ("file-not-folder", "no such data folder"),
+    ],
+)
+def test_bad_data_folder(case, words, tmp_path):
+    folder = tmp_path / "data"
+    if case == "empty-folder":
+        folder.mkdir()
+    elif case == "no-csv-folder":
+        folder.mkdir()
+        (folder / "notes.txt").write_text("not a segment")
+    elif case == "file-not-folder":
+        folder = tmp_path / "data.csv"
+        shutil.copy(DATA_DIR / GOOD, folder)
+    out = tmp_path / "out.json"
+    result = run_cli("eval", "pid", "--data", str(folder), "--json", str(out), cwd=tmp_path)
+    assert_one_line_error(result, folder, words)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("case", "words"), [("missing", "no such model file"), ("not-onnx", "not an ONNX model")])
+def test_bad_model_file(case, words, tmp_path):
+    model = tmp_path / ("nonexistent.onnx" if case == "missing" else "x.onnx")
+    if case == "not-onnx":
+        model.write_text("this is not an onnx model\n")
+    out = tmp_path / "out.json"
+    result = run_cli("eval", "pid", "--data", str(DATA_DIR), "--model", str(model), "--json", str(out), cwd=tmp_path)
+    assert_one_line_error(result, model, words)
+    assert not out.exists()
+
+
+def test_good_eval_writes_json(tmp_path, reference):
+    out = tmp_path / "out.json"
+    result = run_cli("eval", "pid", "--num-segs", "2", "--json", "out.json", cwd=tmp_path, data=DATA_DIR)
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stdout + result.stderr
+    payload = json.loads(out.read_text())
+    assert set(payload) == {"controller", "segments", "mean", "stats"}
+    assert payload["controller"] == "pid"
+    assert [s["name"] for s in payload["segments"]] == ["00000.csv", "00001.csv"]
+    for s in payload["segments"]:
+        assert set(s) == {"name", "lataccel_cost", "jerk_cost", "total_cost"}
+        for key in ("lataccel_cost", "jerk_cost", "total_cost"):
+            assert s[key] == pytest.approx(reference["pid"][s["name"]][key], rel=1e-9)
+    for key in ("lataccel_cost", "jerk_cost", "total_cost"):
+        assert payload["mean"][key] == pytest.approx(sum(s[key] for s in payload["segments"]) / 2)
+    assert set(payload["stats"]) == {"wall_s", "model_calls", "model_rows"}
+    assert payload["stats"]["wall_s"] > 0
+    assert payload["stats"]["model_rows"] == 2 * 480
