@@ -1,5 +1,6 @@
 """``agc-zoo eval``: the official costs of a controller on a folder of segments."""
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Annotated
@@ -9,7 +10,9 @@ import typer
 from rich.table import Table
 
 from agc_zoo.output import check_writable, console, progress_bar, write_json
-from sb3_agc.controllers import controller_factory
+from sb3_agc.controllers import BUILTIN, controller_factory
+from sb3_agc.errors import AGCError
+from sb3_agc.search import PRESETS, Planner, preset
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
@@ -25,18 +28,55 @@ ModelOption = Annotated[
 ]
 
 
+def parse_settings(pairs: list[str]) -> dict:
+    """``key=value`` search settings, with values read as Python literals where they parse as one."""
+    import ast
+
+    settings = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise AGCError(f"search setting {pair!r} is not key=value")
+        try:
+            settings[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            settings[key] = value
+    return settings
+
+
+def make_factory(controller: str, settings: dict):
+    """Batched-controller builder for a built-in controller, a controller file, or a search preset."""
+    if controller in PRESETS:
+        config = preset(controller, **settings)
+        return lambda sim: Planner(sim, config)
+    if settings:
+        raise AGCError(f"search settings apply to the search presets ({', '.join(PRESETS)}), not to {controller!r}")
+    return controller_factory(controller)
+
+
+CONTROLLER_HELP = f"{', '.join(BUILTIN)}, a challenge-style controller .py file, or a search: {', '.join(PRESETS)}."
+
+
 def eval_command(
-    controller: Annotated[str, typer.Argument(help="pid, pid-paper, zero, or a challenge-style controller .py file.")],
+    controller: Annotated[str, typer.Argument(help=CONTROLLER_HELP)],
     data: DataOption = None,
     model: ModelOption = None,
     num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Evaluate the first N segments.")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write per-segment costs and stats to this file.")] = None,
     batch_size: Annotated[int, typer.Option(min=1, help="Segments simulated at once.")] = 256,
+    depth: Annotated[int | None, typer.Option(help="Search: tree depth.")] = None,
+    sims: Annotated[int | None, typer.Option(help="Search: simulations per control step.")] = None,
+    sigma: Annotated[float | None, typer.Option(help="Search: std of the Gaussian action proposals.")] = None,
+    horizon: Annotated[int | None, typer.Option(help="Search: rollout steps after the tree.")] = None,
+    setting: Annotated[list[str] | None, typer.Option("--set", help="Search: any setting, as key=value.")] = None,
 ) -> None:
-    """Evaluate a controller with the exact, batched simulator."""
+    """Evaluate a controller or a search planner with the exact, batched simulator (all segments in lockstep)."""
     if json_out is not None:
         check_writable(json_out)
-    factory = controller_factory(controller)
+    settings = parse_settings(setting or [])
+    named = {"depth": depth, "simulations": sims, "sigma": sigma, "horizon": horizon}
+    settings.update({k: v for k, v in named.items() if v is not None})
+    factory = make_factory(controller, settings)
     physics = PhysicsModel(resolve_model(model))
     segments = resolve_segments(data, num_segs)
 
@@ -54,5 +94,8 @@ def eval_command(
     table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{wall:.2f}")
     console.print(table)
     if json_out is not None:
-        write_json(json_out, {"controller": controller, "segments": results, "mean": mean, "stats": stats})
+        payload = {"controller": controller, "segments": results, "mean": mean, "stats": stats}
+        if controller in PRESETS:
+            payload["search"] = dataclasses.asdict(preset(controller, **settings))
+        write_json(json_out, payload)
         console.print(f"wrote {json_out}")

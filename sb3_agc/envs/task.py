@@ -99,11 +99,14 @@ class ControlTask:
         ]
         return np.concatenate(parts, axis=1).astype(np.float32)
 
-    def step(self, action: np.ndarray) -> np.ndarray:
-        """Play one action per row; returns each row's reward, minus its share of the official total cost."""
+    def step(self, action: np.ndarray, uniforms: np.ndarray | None = None) -> np.ndarray:
+        """Play one action per row; returns each row's reward, minus its share of the official total cost.
+
+        :param uniforms: the token draws, see :meth:`BatchSim.step`
+        """
         t = self.sim.t
         self.pid.update(*self.errors_inputs())
-        self.sim.step(np.asarray(action, dtype=np.float64).reshape(len(self)))
+        self.sim.step(np.asarray(action, dtype=np.float64).reshape(len(self)), uniforms)
         return -self.sim.step_cost(t)
 
     def branch(self, rows: np.ndarray, rng: np.random.Generator) -> "ControlTask":

@@ -74,6 +74,7 @@ class BatchSim:
         self.tokens[:, head] = encode(self.lataccel[:, head])
         self.t = CONTEXT_LENGTH
         self.rng: np.random.Generator | None = None
+        self.probs: np.ndarray | None = None  # the last step's token distribution
 
     def __len__(self) -> int:
         return len(self.seg)
@@ -110,6 +111,7 @@ class BatchSim:
         states[..., 0] = self.action[:, window]
         states[..., 1:] = d.states32[s, window]
         probs = softmax(self.model.logits(states, self.tokens[:, t - CONTEXT_LENGTH : t]) / TEMPERATURE)
+        self.probs = probs
 
         if uniforms is None:
             uniforms = d.uniforms[s, t] if self.rng is None else self.rng.random(len(s))
@@ -136,6 +138,25 @@ class BatchSim:
         cost = LATACCEL_WEIGHT * (self.target_at(t) - self.lataccel[:, t]) ** 2
         if t > CONTROL_START_IDX:
             cost += JERK_WEIGHT * (self.lataccel[:, t] - self.lataccel[:, t - 1]) ** 2
+        return cost
+
+    def expected_step_cost(self, t: int) -> np.ndarray:
+        """The expectation of :meth:`step_cost` over the token distribution of the last step, ``t = self.t - 1``.
+
+        Given the history it is an unbiased, lower-variance estimate of the sampled step's cost (Rao-Blackwellised),
+        which a search can use without feeding expected values back into the history.
+        """
+        if t != self.t - 1:
+            raise ValueError("the expected cost is only known for the step just simulated")
+        if not CONTROL_START_IDX <= t < COST_END_IDX:
+            return np.zeros(len(self))
+        previous = self.lataccel[:, t - 1, None]
+        values = np.clip(BINS, previous - MAX_ACC_DELTA, previous + MAX_ACC_DELTA)
+        p = self.probs.astype(np.float64)
+        p /= p.sum(axis=1, keepdims=True)
+        cost = LATACCEL_WEIGHT * np.sum(p * (self.target_at(t)[:, None] - values) ** 2, axis=1)
+        if t > CONTROL_START_IDX:
+            cost += JERK_WEIGHT * np.sum(p * (values - previous) ** 2, axis=1)
         return cost
 
     def costs(self) -> dict[str, np.ndarray]:

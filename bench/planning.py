@@ -1,0 +1,135 @@
+"""Table 1 of the paper on the shared segments: PID against the search variants, plus a small sweep.
+
+    python bench/planning.py [--data DIR] [--model FILE] [--num-segs N] [--sweep-segs N] [--seed S] [--out FILE]
+
+Per method it prints and records the total cost (mean +- std over segments), model rows per control step, wall time
+per control step and the ratio of that time to the PID's. The sweep varies depth, simulations, sigma and rollout
+horizon of the default guided search one at a time. Results go to ``zoo_results/planning.md`` below its findings
+section (which this script keeps), with the command, seed and machine.
+"""
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sb3_agc.controllers import controller_factory
+from sb3_agc.search import Planner, preset
+from sb3_agc.sim.assets import resolve_model, resolve_segments
+from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import evaluate
+
+MARKER = "<!-- everything below is written by bench/planning.py -->"
+METHODS = ["pid", "mcts", "paper", "guided-mcts", "ablation-no-sampling", "ablation-no-rollouts"]
+SWEEP = {
+    "depth": [1, 3, 5],
+    "simulations": [8, 16, 32],
+    "sigma": [0.01, 0.02, 0.05],
+    "horizon": [5, 10, 20],
+}
+
+
+def run(model: PhysicsModel, segments, method: str, seed: int, **settings) -> dict:
+    if method == "pid":
+        factory = controller_factory("pid")
+    else:
+        config = preset(method, seed=seed, **settings)
+        factory = lambda sim: Planner(sim, config)  # noqa: E731
+    calls, rows, start = model.calls, model.rows, time.perf_counter()
+    results = evaluate(model, segments, factory)
+    wall = time.perf_counter() - start
+    costs = np.array([r["total_cost"] for r in results])
+    control_steps = len(segments) * (COST_END_IDX - CONTROL_START_IDX)
+    return {
+        "mean": costs.mean(),
+        "std": costs.std(),
+        "rows_per_step": (model.rows - rows) / control_steps,
+        "rows_per_s": (model.rows - rows) / wall,
+        "s_per_step": wall / (COST_END_IDX - CONTROL_START_IDX),
+        "calls": model.calls - calls,
+    }
+
+
+def raw_rate(model: PhysicsModel, batch: int = 64, seconds: float = 3.0) -> float:
+    rng = np.random.default_rng(0)
+    states = rng.normal(size=(batch, 20, 4)).astype(np.float32)
+    tokens = rng.integers(0, 1024, size=(batch, 20))
+    calls, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        model.logits(states, tokens)
+        calls += 1
+    return calls * batch / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data")
+    parser.add_argument("--model")
+    parser.add_argument("--num-segs", type=int, default=12)
+    parser.add_argument("--sweep-segs", type=int, default=4)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--no-sweep", action="store_true")
+    parser.add_argument("--out", default="zoo_results/planning.md")
+    args = parser.parse_args()
+
+    model = PhysicsModel(resolve_model(args.model))
+    segments = resolve_segments(args.data, args.num_segs)
+    raw = raw_rate(model)
+    source = args.data or os.environ.get("AGC_DATA", "the default data")
+    lines = [
+        MARKER,
+        "",
+        f"Command: `python {' '.join(sys.argv)}`  ",
+        f"Seed: {args.seed}; segments: the first {len(segments)} of {source}; "
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+        f"onnxruntime at batch 64 here: {raw:.0f} rows/s.",
+        "",
+        "| method | total cost | ± std | vs PID | model rows / control step | s / control step | x PID time | rows/s ÷ raw |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    table = {}
+    for method in args.methods.split(","):
+        table[method] = r = run(model, segments, method, args.seed)
+        pid = table.get("pid", r)
+        line = (
+            f"| {method} | {r['mean']:.2f} | {r['std']:.2f} | {r['mean'] / pid['mean'] - 1:+.1%} | {r['rows_per_step']:.0f} "
+            f"| {r['s_per_step']:.3f} | {r['s_per_step'] / pid['s_per_step']:.1f} | {r['rows_per_s'] / raw:.2f} |"
+        )
+        print(line, flush=True)
+        lines.append(line)
+
+    if not args.no_sweep:
+        sweep_segments = segments[: args.sweep_segs]
+        base = run(model, sweep_segments, "pid", args.seed)
+        lines += [
+            "",
+            f"Sweep of `guided-mcts` on the first {len(sweep_segments)} segments (PID there: {base['mean']:.2f}); "
+            "one setting changed at a time from the default.",
+            "",
+            "| setting | value | total cost | vs PID | model rows / control step |",
+            "| --- | --- | ---: | ---: | ---: |",
+        ]
+        for key, values in SWEEP.items():
+            for value in values:
+                r = run(model, sweep_segments, "guided-mcts", args.seed, **{key: value})
+                line = (
+                    f"| {key} | {value} | {r['mean']:.2f} | {r['mean'] / base['mean'] - 1:+.1%} | {r['rows_per_step']:.0f} |"
+                )
+                print(line, flush=True)
+                lines.append(line)
+
+    out = Path(args.out)
+    head = out.read_text().split(MARKER)[0] if out.exists() else "# Planning\n\n"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(head + "\n".join(lines) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

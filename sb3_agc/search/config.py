@@ -1,0 +1,113 @@
+"""Search settings and the named presets (the paper's variants are settings of one search)."""
+
+import dataclasses
+from dataclasses import dataclass
+
+from sb3_agc.errors import AGCError
+
+PRIORS = ("pid", "uniform", "policy")
+ROLLOUTS = ("pid", "random", "policy", "value")
+CHOICES = ("q", "visits", "mean", "fit")
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Settings of the batched continuous MCTS (defaults: the paper's Table 3).
+
+    :param simulations: simulations per control step and root
+    :param depth: tree levels below the root whose actions the tree holds (at least 1: the root's own actions)
+    :param guided_tree: only the root widens; the levels below it play the rollout policy (the paper's guided rollouts)
+    :param horizon: rollout steps after the tree's levels, played by ``rollout``
+    :param hold: in a guided tree, the root action's offset from its prior's mean is kept for this many steps (the
+        levels below the root play their policy plus that offset); 1 is the paper's one-step deviation
+    :param prior: where new actions are sampled: ``pid`` (N(PID, sigma^2)), ``uniform`` over the steer range, or
+        ``policy`` (N(policy mean, sigma^2); needs a policy function)
+    :param rollout: the policy after the tree: ``pid``, ``random`` (uniform steer), ``policy``, or ``value`` (the
+        value function's estimate at the leaf instead of a rollout)
+    :param sigma: standard deviation of the Gaussian proposals (Table 3's action variance 0.1 is sigma^2)
+    :param exploration: PUCT constant c
+    :param widening_k: progressive widening factor k in m = floor(k * N^alpha)
+    :param widening_alpha: progressive widening exponent alpha
+    :param dirichlet_alpha: Dirichlet noise concentration on the root's priors
+    :param dirichlet_fraction: weight of the Dirichlet noise (0 disables it)
+    :param gamma: discount
+    :param temperature: tau of the softmax(Q / tau) policy target
+    :param wave: simulations per root evaluated together in one batch of model calls
+    :param common_noise: the i-th visit of every root child draws the same token uniforms (common random numbers)
+    :param include_prior: the first root child is the prior's mean action itself
+    :param expected_cost: score each simulated step by its cost's expectation over the token distribution instead of
+        the sampled token's cost (unbiased, lower variance; the history still follows the sampled token)
+    :param choose: the played action: ``q`` (highest Q), ``visits`` (most visited), ``mean`` (softmax(Q/tau)-weighted),
+        or ``fit`` (the peak of a visit-weighted quadratic fit of Q over the root actions, kept within their range)
+    :param seed: seed of the search's own generator
+    """
+
+    simulations: int = 10
+    depth: int = 3
+    guided_tree: bool = True
+    horizon: int = 0
+    hold: int = 1
+    prior: str = "pid"
+    rollout: str = "pid"
+    sigma: float = 0.1**0.5
+    exploration: float = 0.1
+    widening_k: float = 2.0
+    widening_alpha: float = 0.5
+    dirichlet_alpha: float = 0.5
+    dirichlet_fraction: float = 0.25
+    gamma: float = 0.99
+    temperature: float = 1.0
+    wave: int = 10
+    common_noise: bool = False
+    include_prior: bool = False
+    expected_cost: bool = False
+    choose: str = "q"
+    seed: int = 0
+
+    def __post_init__(self):
+        checks = [
+            (self.simulations >= 1, "simulations must be at least 1"),
+            (self.depth >= 1, "depth must be at least 1"),
+            (self.horizon >= 0, "horizon must be at least 0"),
+            (self.hold >= 1, "hold must be at least 1"),
+            (self.prior in PRIORS, f"prior must be one of {', '.join(PRIORS)}"),
+            (self.rollout in ROLLOUTS, f"rollout must be one of {', '.join(ROLLOUTS)}"),
+            (self.choose in CHOICES, f"choose must be one of {', '.join(CHOICES)}"),
+            (self.sigma >= 0, "sigma must be at least 0"),
+            (self.widening_k > 0 and 0 <= self.widening_alpha <= 1, "widening needs k > 0 and 0 <= alpha <= 1"),
+            (0 < self.gamma <= 1, "gamma must be in (0, 1]"),
+            (self.temperature > 0, "temperature must be positive"),
+            (self.wave >= 1, "wave must be at least 1"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise AGCError(f"bad search setting: {message}")
+
+    @property
+    def max_children(self) -> int:
+        return max(1, int(self.widening_k * self.simulations**self.widening_alpha))
+
+    def replace(self, **changes) -> "SearchConfig":
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise AGCError(f"unknown search setting(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, **changes)
+
+
+PRESETS: dict[str, SearchConfig] = {
+    # Table 3 exactly: depth 3, 10 simulations, sigma^2 0.1, PID-guided sampling and PID below the root.
+    "paper": SearchConfig(),
+    # Standard A0C: no PID anywhere; uniform proposals at every level and random rollouts.
+    "mcts": SearchConfig(prior="uniform", rollout="random", guided_tree=False),
+    # Ablation A: guided rollouts, but proposals without the PID.
+    "ablation-no-sampling": SearchConfig(prior="uniform"),
+    # Ablation B: PID-guided proposals at every level, but random rollouts.
+    "ablation-no-rollouts": SearchConfig(rollout="random", guided_tree=False),
+}
+PRESETS["guided-mcts"] = PRESETS["paper"]  # replaced by the measured default below once tuned
+
+
+def preset(name: str, **changes) -> SearchConfig:
+    if name not in PRESETS:
+        raise AGCError(f"unknown search preset {name!r}: use one of {', '.join(PRESETS)}")
+    return PRESETS[name].replace(**changes)

@@ -1,0 +1,96 @@
+"""Guided MCTS: widening, visit accounting, determinism, the sigma -> 0 limit and the untouched official stream."""
+
+import numpy as np
+import pytest
+
+from sb3_agc.envs.task import ControlTask
+from sb3_agc.errors import AGCError
+from sb3_agc.search import PRESETS, GuidedMCTS, Planner, SearchConfig, preset
+from sb3_agc.search.tree import Trees, widen_limit
+from sb3_agc.sim.rollout import evaluate
+from sb3_agc.sim.segments import read_segment
+
+
+@pytest.fixture(scope="module")
+def task(model, segment_files):
+    task = ControlTask.start(model, [read_segment(f) for f in segment_files[:3]])
+    while task.sim.t < 150:
+        task.step(task.expert_action())
+    return task
+
+
+def test_widening_follows_the_formula():
+    visits = np.arange(0, 50)
+    for k, alpha in [(2.0, 0.5), (1.0, 0.7), (3.0, 0.3)]:
+        expected = [max(1, int(np.floor(k * n**alpha))) for n in visits]
+        assert widen_limit(visits, k, alpha).tolist() == expected
+
+
+@pytest.mark.parametrize("name", ["paper", "mcts", "ablation-no-rollouts"])
+def test_visit_counts_add_up(task, name):
+    config = preset(name, simulations=12, wave=4, depth=3)
+    search = GuidedMCTS(config)
+    trees_seen = []
+    original = search._result
+
+    def keep(trees, rows):
+        trees_seen.append(trees)
+        return original(trees, rows)
+
+    search._result = keep
+    result = search.search(task)
+    trees: Trees = trees_seen[0]
+    assert (trees.visits[:, 0] == 12).all()
+    assert (result.visits.sum(axis=1) == 12).all()
+    assert (trees.pending == 0).all()
+    # Root children never exceed the widening limit for the root's visits.
+    n_root_children = (~np.isnan(result.actions)).sum(axis=1)
+    assert (n_root_children <= widen_limit(np.array(12), config.widening_k, config.widening_alpha)).all()
+    # Inside the tree, every simulation through an inner node went on to one of its children.
+    for tree in range(trees.n):
+        for node in range(1, trees.size[tree]):
+            kids = trees.children[tree, node, : trees.n_children[tree, node]]
+            if len(kids):
+                assert trees.visits[tree, kids].sum() == trees.visits[tree, node]
+    np.testing.assert_allclose(result.target.sum(axis=1), 1.0)
+    assert result.model_rows == 3 * 12 * config.depth
+
+
+def test_same_seed_same_actions(task):
+    config = preset("paper", simulations=8, wave=4)
+    a, b = GuidedMCTS(config).search(task), GuidedMCTS(config).search(task)
+    np.testing.assert_array_equal(a.actions, b.actions)
+    np.testing.assert_array_equal(a.action, b.action)
+    c = GuidedMCTS(config.replace(seed=1)).search(task)
+    assert not np.array_equal(a.actions, c.actions)
+
+
+def test_sigma_zero_plays_exactly_the_pid(model, segment_files, reference):
+    config = preset("paper", sigma=0.0, simulations=4, wave=4, depth=2)
+    results = evaluate(model, segment_files[:2], lambda sim: Planner(sim, config))
+    for r in results:
+        assert r["total_cost"] == pytest.approx(reference["pid"][r["name"]]["total_cost"], abs=1e-9)
+
+
+def test_searching_leaves_the_official_stream_untouched(task, model, segment_files, reference):
+    search = GuidedMCTS(preset("paper", simulations=6, wave=3, horizon=2))
+    live = ControlTask.start(model, [read_segment(f) for f in segment_files[:2]])
+    while not live.done:
+        if live.sim.t % 50 == 0:
+            search.search(live)
+        live.step(live.expert_action())
+    costs = live.sim.costs()["total_cost"]
+    for i, f in enumerate(segment_files[:2]):
+        assert costs[i] == pytest.approx(reference["pid"][f.name]["total_cost"], abs=1e-9)
+
+
+def test_settings_are_checked():
+    with pytest.raises(AGCError, match="unknown search setting"):
+        preset("paper", sims=3)
+    with pytest.raises(AGCError, match="unknown search preset"):
+        preset("alphago")
+    with pytest.raises(AGCError, match="depth"):
+        SearchConfig(depth=0)
+    with pytest.raises(AGCError, match="needs a policy"):
+        GuidedMCTS(SearchConfig(prior="policy"))
+    assert set(PRESETS) >= {"paper", "guided-mcts", "mcts", "ablation-no-sampling", "ablation-no-rollouts"}
