@@ -73,8 +73,10 @@ def main() -> None:
     evaluate(model, twenty, pid, batch_size=1)
     single = time.perf_counter() - start
     official = 20 * OFFICIAL_S_PER_SEGMENT
-    print(f"20 segments: batched {batched:.2f} s, one at a time {single:.2f} s ({single / batched:.1f}x), "
-          f"official loop ~{official:.1f} s ({official / batched:.1f}x)")
+    print(
+        f"20 segments: batched {batched:.2f} s, one at a time {single:.2f} s ({single / batched:.1f}x), "
+        f"official loop ~{official:.1f} s ({official / batched:.1f}x)"
+    )
 
 
 if __name__ == "__main__":

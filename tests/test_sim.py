@@ -84,3 +84,18 @@ def test_model_counts_rows(model, segment_files):
     after = model.stats()
     assert after["model_calls"] - before["model_calls"] == COST_END_IDX - 20
     assert after["model_rows"] - before["model_rows"] == 2 * (COST_END_IDX - 20)
+
+
+def test_evaluation_holds_one_batch_at_a_time(model, segment_files, monkeypatch):
+    """Thousands of segments run in bounded memory: no model call ever carries more than one batch's rows."""
+    sizes = []
+    logits = model.logits
+
+    def recording(states, tokens):
+        sizes.append(len(states))
+        return logits(states, tokens)
+
+    monkeypatch.setattr(model, "logits", recording)
+    results = evaluate(model, segment_files[:5], controller_factory("zero"), batch_size=2)
+    assert len(results) == 5
+    assert max(sizes) == 2 and sorted(set(sizes)) == [1, 2]

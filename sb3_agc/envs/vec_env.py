@@ -22,6 +22,7 @@ class TinyPhysicsVecEnv(VecEnv):
     :param model: see :class:`~sb3_agc.envs.env.TinyPhysicsEnv`
     :param num_segs: see :class:`~sb3_agc.envs.env.TinyPhysicsEnv`
     :param seed: seed of the segment sampler
+    :param segments: the segments to sample from (CSV paths or built-in segments), in place of ``data``/``num_segs``
     """
 
     render_mode = None
@@ -33,11 +34,12 @@ class TinyPhysicsVecEnv(VecEnv):
         model: str | Path | PhysicsModel | None = None,
         num_segs: int | None = None,
         seed: int | None = None,
+        segments: list | None = None,
     ):
         observation_space, action_space = spaces()
         super().__init__(n_envs, observation_space, action_space)
         self.model = load_model(model)
-        self.pool = SegmentPool.resolve(data, num_segs=num_segs)
+        self.pool = SegmentPool(segments) if segments is not None else SegmentPool.resolve(data, num_segs=num_segs)
         self.rng = np.random.default_rng(seed)
         self.task: ControlTask | None = None
         self.actions: np.ndarray | None = None

@@ -32,8 +32,10 @@ class SearchConfig:
     :param dirichlet_fraction: weight of the Dirichlet noise (0 disables it)
     :param gamma: discount
     :param temperature: tau of the softmax(Q / tau) policy target
+    :param samples: rollouts per simulation (the samples of one edge visit, averaged into one backed-up return)
     :param wave: simulations per root evaluated together in one batch of model calls
-    :param common_noise: the i-th visit of every root child draws the same token uniforms (common random numbers)
+    :param common_noise: the j-th sample of the i-th visit of every root child draws the same token uniforms (common
+        random numbers), so that children visited equally often are compared on the same noise
     :param include_prior: the first root child is the prior's mean action itself
     :param expected_cost: score each simulated step by its cost's expectation over the token distribution instead of
         the sampled token's cost (unbiased, lower variance; the history still follows the sampled token)
@@ -57,6 +59,7 @@ class SearchConfig:
     dirichlet_fraction: float = 0.25
     gamma: float = 0.99
     temperature: float = 1.0
+    samples: int = 1
     wave: int = 10
     common_noise: bool = False
     include_prior: bool = False
@@ -78,6 +81,7 @@ class SearchConfig:
             (0 < self.gamma <= 1, "gamma must be in (0, 1]"),
             (self.temperature > 0, "temperature must be positive"),
             (self.wave >= 1, "wave must be at least 1"),
+            (self.samples >= 1, "samples must be at least 1"),
         ]
         for ok, message in checks:
             if not ok:

@@ -110,19 +110,22 @@ class GuidedMCTS:
         if cfg.dirichlet_fraction > 0:
             eta = self.rng.dirichlet(np.full(cfg.max_children, cfg.dirichlet_alpha), size=roots)
             trees.weight = (1 - cfg.dirichlet_fraction) + cfg.dirichlet_fraction * cfg.max_children * eta
-        noise = self.rng.random((roots, cfg.simulations, levels)) if cfg.common_noise else None
+        noise = self.rng.random((roots, cfg.simulations * cfg.samples, levels)) if cfg.common_noise else None
         rows_before = task.sim.model.rows
         for start in range(0, cfg.simulations, cfg.wave):
             self._wave(task, trees, min(cfg.wave, cfg.simulations - start), tree_levels, levels, noise)
         return self._result(trees, task.sim.model.rows - rows_before)
 
     def _wave(self, task: ControlTask, trees: Trees, width: int, tree_levels: int, levels: int, noise) -> None:
+        """``width`` simulations per root, each of ``samples`` rollouts, stepped together level by level."""
         cfg = self.config
         roots = len(task)
-        tree_of = np.repeat(np.arange(roots), width)
+        sims = np.repeat(np.arange(roots), width)  # the tree of each simulation
+        tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
+        first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
         branch = task.branch(tree_of, self.rng)
-        node = np.zeros(len(tree_of), dtype=np.int64)
-        ordinal = np.zeros(len(tree_of), dtype=np.int64)
+        node = np.zeros(len(sims), dtype=np.int64)
+        ordinal = np.zeros(len(sims), dtype=np.int64)
         offset = np.zeros(len(tree_of))
         path, rewards = [], []
         for level in range(levels):
@@ -130,25 +133,30 @@ class GuidedMCTS:
                 break
             if level < tree_levels:
                 proposals, mean = self._proposals(branch)
+                proposals = proposals[first]
                 for slot in range(width):
                     rows = np.arange(roots) * width + slot
                     offer = proposals[rows]
                     if level == 0 and cfg.include_prior and mean is not None:
-                        offer = np.where(trees.n_children[:, 0] == 0, mean[rows], offer)
+                        offer = np.where(trees.n_children[:, 0] == 0, mean[first][rows], offer)
                     node[rows] = trees.select(
                         node[rows], offer, cfg.widening_k, cfg.widening_alpha, cfg.exploration, root=level == 0
                     )
                     if level == 0:
                         ordinal[rows] = trees.visits[trees.trees, node[rows]] + trees.pending[trees.trees, node[rows]] - 1
                 path.append(node.copy())
-                actions = trees.action[tree_of, node]
+                actions = np.repeat(trees.action[sims, node], cfg.samples)
                 if level == 0 and mean is not None:
                     offset = actions - mean
             else:
                 actions = self._below_root_action(branch)
                 if level < cfg.hold:
                     actions = actions + offset
-            uniforms = None if noise is None else noise[tree_of, np.minimum(ordinal, cfg.simulations - 1), level]
+            if noise is None:
+                uniforms = None
+            else:
+                draw = np.minimum(ordinal, cfg.simulations - 1)[:, None] * cfg.samples + np.arange(cfg.samples)
+                uniforms = noise[tree_of, draw.reshape(-1), level]
             reward = branch.step(actions, uniforms)
             rewards.append(-branch.sim.expected_step_cost(branch.sim.t - 1) if cfg.expected_cost else reward)
         ret = np.zeros(len(tree_of))
@@ -157,9 +165,9 @@ class GuidedMCTS:
         returns = []
         for reward in reversed(rewards):
             ret = reward + cfg.gamma * ret
-            returns.append(ret)
+            returns.append(ret.reshape(len(sims), cfg.samples).mean(axis=1))
         returns.reverse()
-        trees.backup(tree_of, path, returns[: len(path)])
+        trees.backup(sims, path, returns[: len(path)])
 
     def _result(self, trees: Trees, model_rows: int) -> SearchResult:
         cfg = self.config

@@ -1,0 +1,104 @@
+"""``agc-zoo train``: train an algorithm from its config into rl-zoo3's log layout, then score it against the PID."""
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.table import Table
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agc_zoo.evaluate import DataOption, ModelOption
+from agc_zoo.output import console, err_console, progress_bar
+from sb3_agc.controllers import controller_factory
+from sb3_agc.errors import AGCError
+from sb3_agc.sim.assets import resolve_model
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import evaluate
+from sb3_agc.zoo.evaluation import evaluate_model
+from sb3_agc.zoo.registry import canonical
+from sb3_agc.zoo.training import Run, next_run_folder, parse_params, read_config, split_segments
+
+
+class RichProgress(BaseCallback):
+    """A rich progress bar over the run's env steps."""
+
+    def __init__(self, total: int):
+        super().__init__()
+        self.total = total
+
+    def _on_training_start(self) -> None:
+        self.bar = progress_bar()
+        self.bar.start()
+        self.task = self.bar.add_task("training", total=self.total)
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.task, completed=min(self.num_timesteps, self.total))
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.stop()
+
+
+def train_command(
+    ctx: typer.Context,
+    algo: Annotated[str, typer.Argument(help="AlphaGoControl (agc), AlphaZeroControl (a0c), PPO, SAC or TD3.")],
+    n_timesteps: Annotated[int | None, typer.Option("-n", "--n-timesteps", min=1, help="Env steps (default: config).")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the run.")] = 0,
+    log_folder: Annotated[Path, typer.Option("--log-folder", "-f", help="Root of the run folders.")] = Path("logs"),
+    conf_file: Annotated[Path | None, typer.Option("--conf-file", "-conf", help="Config file (rl-zoo3 format).")] = None,
+    data: DataOption = None,
+    model: ModelOption = None,
+    eval_segs: Annotated[int, typer.Option(min=1, help="Held-back segments for evaluation.")] = 4,
+    synthetic: Annotated[int, typer.Option(min=0, help="Built-in synthetic segments added to training.")] = 200,
+) -> None:
+    """Train ALGO on TinyPhysics-v0 (extra hyperparameters: -params key:value ...)."""
+    extra = list(ctx.args)
+    if extra and extra[0] in ("-params", "--params", "--hyperparams"):
+        extra = extra[1:]
+    elif extra:
+        raise AGCError(f"unexpected argument {extra[0]!r}: hyperparameters go after -params, as key:value")
+    name = canonical(algo)
+    hyperparams = {**read_config(name, conf_file), **parse_params(extra)}
+    if n_timesteps is not None:
+        hyperparams["n_timesteps"] = n_timesteps
+    physics = PhysicsModel(resolve_model(model))
+    train_segments, eval_segments = split_segments(data, eval_segs, synthetic)
+    run = Run(name, hyperparams, next_run_folder(log_folder, name), seed, train_segments, eval_segments, physics)
+    learner = run.build()
+    console.print(f"training {name} for {run.n_timesteps} steps into {run.folder}")
+    args = {
+        "algo": name,
+        "n_timesteps": run.n_timesteps,
+        "seed": seed,
+        "conf_file": conf_file,
+        "data": data,
+        "eval_segs": eval_segs,
+        "synthetic": synthetic,
+        "params": extra,
+    }
+    start = time.perf_counter()
+    try:
+        learner.learn(run.n_timesteps, callback=[*run.callbacks, RichProgress(run.n_timesteps)])
+    except KeyboardInterrupt:
+        path = run.save({**args, "interrupted_at": learner.num_timesteps})
+        err_console.print(f"interrupted: saved {path} after {learner.num_timesteps} steps")
+        raise typer.Exit(130) from None
+    wall = time.perf_counter() - start
+    path = run.save({**args, "wall_s": wall, "model_rows": physics.rows})
+    console.print(f"saved {path} ({wall:.0f} s, {physics.rows} model rows)")
+    report(learner, physics, eval_segments, name)
+
+
+def report(learner, physics: PhysicsModel, segments: list, name: str) -> None:
+    """The trained policy's cost beside the PID's on the held-back segments."""
+    trained = evaluate_model(learner, physics, segments)
+    pid = evaluate(physics, segments, controller_factory("pid"))
+    table = Table(title=f"held-back segments ({len(segments)})")
+    for column in ("controller", "lataccel_cost", "jerk_cost", "total_cost"):
+        table.add_column(column, justify="left" if column == "controller" else "right")
+    for label, results in ((f"{name} (policy alone)", trained), ("pid", pid)):
+        means = [np.mean([r[k] for r in results]) for k in ("lataccel_cost", "jerk_cost", "total_cost")]
+        table.add_row(label, *(f"{m:.3f}" for m in means))
+    console.print(table)

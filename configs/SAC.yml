@@ -1,0 +1,15 @@
+# rl-zoo3 format. SAC on the batched VecEnv (16 segments per model call).
+TinyPhysics-v0:
+  n_timesteps: 100000
+  policy: MlpPolicy
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-2)"
+  n_envs: 16
+  eval_freq: 20000
+  learning_rate: 0.0003
+  buffer_size: 100000
+  learning_starts: 2000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 4

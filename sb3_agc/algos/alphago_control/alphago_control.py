@@ -1,0 +1,318 @@
+"""AlphaGoControl: guided MCTS collects the data, an SB3 ActorCriticPolicy distils it (the paper's section 4)."""
+
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import safe_mean
+
+from sb3_agc.algos.alphago_control.collector import ReplayBuffer, search_step
+from sb3_agc.envs.pool import SegmentPool
+from sb3_agc.envs.task import EPISODE_STEPS, ControlTask
+from sb3_agc.errors import AGCError
+from sb3_agc.search import GuidedMCTS, SearchConfig
+from sb3_agc.sim.model import PhysicsModel
+
+SelfAlphaGoControl = TypeVar("SelfAlphaGoControl", bound="AlphaGoControl")
+
+
+class AlphaGoControl(BaseAlgorithm):
+    """Expert-guided search distilled into a policy (AlphaGo Control, Table 3 defaults).
+
+    Each iteration searches ``n_workers`` segments for ``episode_steps`` control steps with guided MCTS (Gaussian
+    proposals around the prior, PID rollouts below the root), stores (observation, root actions, softmax(Q / tau),
+    root value) in a replay buffer, and trains the policy for ``n_epochs`` on
+
+        - sum_i pi_MCTS(a_i | s) log pi_theta(a_i | s) + vf_coef (V(s) - z)^2 - ent_coef H + l2_coef |theta|^2.
+
+    The search prior starts as the PID (the human prior); with ``prior_handover`` > 0 the proposals' centre moves to
+    the policy's mean from that iteration on (the rollouts below the root stay as configured). ``bc_steps``
+    optionally warm-starts the actor by behaviour cloning of the PID, so that a handed-over prior starts near it.
+    ``search_kwargs`` passes any further :class:`~sb3_agc.search.SearchConfig` field (horizon, hold, samples, ...).
+
+    :param policy: ``"MlpPolicy"`` or an ActorCriticPolicy class
+    :param env: a ``TinyPhysics-v0`` env or a ``TinyPhysicsVecEnv``; the search reads its model and segments
+    :param learning_rate: Adam learning rate
+    :param batch_size: minibatch size
+    :param n_epochs: passes over the buffer's worth of minibatches per iteration
+    :param buffer_size: replay capacity in searched states
+    :param n_workers: segments searched in lockstep per iteration
+    :param episode_steps: control steps searched per segment and iteration (at most 400)
+    :param mcts_depth: tree depth
+    :param mcts_simulations: simulations per control step
+    :param action_variance: sigma^2 of the proposals
+    :param exploration_weight: PUCT constant
+    :param widening_k: progressive widening k
+    :param widening_alpha: progressive widening alpha
+    :param dirichlet_alpha: root Dirichlet noise
+    :param temperature: tau of the policy target
+    :param gamma: discount
+    :param ent_coef: entropy bonus
+    :param vf_coef: value loss weight
+    :param l2_coef: L2 penalty on the weights
+    :param prior: ``pid`` (AlphaGo style), ``policy`` or ``uniform`` proposals
+    :param rollout: ``pid`` (guided rollouts), ``random``, ``policy`` or ``value``
+    :param guided_tree: only the root widens; levels below it play the rollout policy
+    :param prior_handover: the iteration from which the policy's mean is the proposals' centre (0: never)
+    :param bc_steps: gradient steps of PID behaviour cloning before the first iteration
+    :param search_kwargs: further search settings
+    :param policy_kwargs: policy arguments (default ``net_arch=[256, 256]``, ReLU, ``log_std_init=-2``)
+    :param tensorboard_log: TensorBoard folder
+    :param verbose: 0 silent, 1 training info
+    :param seed: seed of torch, numpy and the search
+    :param device: torch device
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": ActorCriticPolicy}
+    policy: ActorCriticPolicy
+
+    def __init__(
+        self,
+        policy: str | type[ActorCriticPolicy],
+        env: GymEnv | str | None,
+        learning_rate: float | Schedule = 1e-3,
+        batch_size: int = 10_000,
+        n_epochs: int = 10,
+        buffer_size: int = 100_000,
+        n_workers: int = 100,
+        episode_steps: int = 200,
+        mcts_depth: int = 3,
+        mcts_simulations: int = 10,
+        action_variance: float = 0.1,
+        exploration_weight: float = 0.1,
+        widening_k: float = 2.0,
+        widening_alpha: float = 0.5,
+        dirichlet_alpha: float = 0.5,
+        temperature: float = 1.0,
+        gamma: float = 0.99,
+        ent_coef: float = 0.001,
+        vf_coef: float = 0.5,
+        l2_coef: float = 1e-4,
+        prior: str = "pid",
+        rollout: str = "pid",
+        guided_tree: bool = True,
+        prior_handover: int = 0,
+        bc_steps: int = 0,
+        search_kwargs: dict[str, Any] | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "cpu",
+        _init_setup_model: bool = True,
+    ):
+        policy_kwargs = {"net_arch": [256, 256], "activation_fn": th.nn.ReLU, "log_std_init": -2.0, **(policy_kwargs or {})}
+        super().__init__(
+            policy,
+            env,
+            learning_rate,
+            policy_kwargs=policy_kwargs,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            support_multi_env=True,
+            seed=seed,
+            supported_action_spaces=(spaces.Box,),
+        )
+        self.batch_size = batch_size
+        self.n_epochs = n_epochs
+        self.buffer_size = buffer_size
+        self.n_workers = n_workers
+        self.episode_steps = min(episode_steps, EPISODE_STEPS)
+        self.mcts_depth = mcts_depth
+        self.mcts_simulations = mcts_simulations
+        self.action_variance = action_variance
+        self.exploration_weight = exploration_weight
+        self.widening_k = widening_k
+        self.widening_alpha = widening_alpha
+        self.dirichlet_alpha = dirichlet_alpha
+        self.temperature = temperature
+        self.gamma = gamma
+        self.ent_coef = ent_coef
+        self.vf_coef = vf_coef
+        self.l2_coef = l2_coef
+        self.prior = prior
+        self.rollout = rollout
+        self.guided_tree = guided_tree
+        self.prior_handover = prior_handover
+        self.bc_steps = bc_steps
+        self.search_kwargs = dict(search_kwargs or {})
+        self.iterations = 0
+        self.model_rows = 0  # simulator rows spent on training, the search's included
+        self.search_config()  # check the settings now, not at the first learn()
+        if _init_setup_model:
+            self._setup_model()
+
+    def search_config(self) -> SearchConfig:
+        """The search settings implied by the hyperparameters (and the prior handed over so far)."""
+        settings = {
+            "simulations": self.mcts_simulations,
+            "depth": self.mcts_depth,
+            "sigma": float(np.sqrt(self.action_variance)),
+            "exploration": self.exploration_weight,
+            "widening_k": self.widening_k,
+            "widening_alpha": self.widening_alpha,
+            "dirichlet_alpha": self.dirichlet_alpha,
+            "temperature": self.temperature,
+            "gamma": self.gamma,
+            "prior": "policy" if self.prior_handover and self.iterations >= self.prior_handover else self.prior,
+            "rollout": self.rollout,
+            "guided_tree": self.guided_tree,
+            "seed": 0 if self.seed is None else self.seed,
+            **self.search_kwargs,
+        }
+        return SearchConfig().replace(**settings)
+
+    def _setup_model(self) -> None:
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        self.policy = self.policy_class(self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs)
+        self.policy = self.policy.to(self.device)
+        self.rng = np.random.default_rng(self.seed)
+        self.buffer: ReplayBuffer | None = None
+        self._search: GuidedMCTS | None = None
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "buffer", "rng", "_search"]
+
+    # The policy as plain numpy functions, for the search.
+    def policy_mean(self, obs: np.ndarray) -> np.ndarray:
+        with th.no_grad():
+            actions = self.policy._predict(th.as_tensor(obs, device=self.device), deterministic=True)
+        return actions.cpu().numpy().reshape(len(obs)).astype(np.float64)
+
+    def policy_value(self, obs: np.ndarray) -> np.ndarray:
+        with th.no_grad():
+            values = self.policy.predict_values(th.as_tensor(obs, device=self.device))
+        return values.cpu().numpy().reshape(len(obs)).astype(np.float64)
+
+    def _sources(self) -> tuple[PhysicsModel, SegmentPool]:
+        if self.env is None:
+            raise AGCError("AlphaGoControl needs a TinyPhysics env to learn: pass env= or call set_env()")
+        try:
+            return self.env.get_attr("model")[0], self.env.get_attr("pool")[0]
+        except AttributeError:
+            raise AGCError(
+                "AlphaGoControl learns on TinyPhysics-v0 or TinyPhysicsVecEnv, whose simulator it searches"
+            ) from None  # noqa: E501
+
+    def _make_search(self) -> GuidedMCTS:
+        config = self.search_config()
+        return GuidedMCTS(config, policy=self.policy_mean, value=self.policy_value)
+
+    def behaviour_clone(self, model: PhysicsModel, pool: SegmentPool, steps: int) -> float:
+        """Fit the actor's mean to the PID on PID-driven states; returns the last loss."""
+        rows_before = model.rows
+        task = ControlTask.start(model, pool.sample(self.rng, self.n_workers))
+        obs, expert = [], []
+        while not task.done:
+            obs.append(task.observe())
+            expert.append(task.expert_action())
+            task.step(expert[-1])
+        self.model_rows += model.rows - rows_before
+        x = th.as_tensor(np.concatenate(obs), device=self.device)
+        y = th.as_tensor(np.concatenate(expert), dtype=th.float32, device=self.device)[:, None]
+        loss = th.zeros(())
+        for _ in range(max(1, steps)):
+            rows = th.as_tensor(self.rng.integers(len(x), size=min(self.batch_size, len(x))), device=self.device)
+            distribution = self.policy.get_distribution(x[rows])
+            loss = th.nn.functional.mse_loss(distribution.distribution.mean, y[rows])
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            self.policy.optimizer.step()
+        return loss.item()
+
+    def train(self) -> None:
+        """``n_epochs`` passes of minibatch updates on the replay buffer."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        losses: dict[str, list[float]] = {"policy_loss": [], "value_loss": [], "entropy": [], "l2": []}
+        batches = max(1, len(self.buffer) // self.batch_size)
+        for _ in range(self.n_epochs * batches):
+            batch = self.buffer.sample(self.rng, self.batch_size)
+            obs, actions, target, value = (
+                th.as_tensor(getattr(batch, f), device=self.device) for f in ("obs", "actions", "target", "value")
+            )
+            distribution = self.policy.get_distribution(obs).distribution  # Normal over the one steer dimension
+            log_prob = distribution.log_prob(actions)  # [n, M] by broadcasting the mean and std over the root actions
+            policy_loss = -(target * log_prob).sum(dim=1).mean()
+            value_loss = th.nn.functional.mse_loss(self.policy.predict_values(obs).flatten(), value)
+            entropy = distribution.entropy().mean()
+            l2 = sum((p**2).sum() for name, p in self.policy.named_parameters() if "weight" in name)
+            loss = policy_loss + self.vf_coef * value_loss - self.ent_coef * entropy + self.l2_coef * l2
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            self.policy.optimizer.step()
+            for key, item in zip(losses, (policy_loss, value_loss, entropy, l2), strict=True):
+                losses[key].append(item.item())
+        self._n_updates += self.n_epochs * batches
+        for key, items in losses.items():
+            self.logger.record(f"train/{key}", float(np.mean(items)))
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/std", float(th.exp(self.policy.log_std).mean()))
+
+    def learn(
+        self: SelfAlphaGoControl,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "AlphaGoControl",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfAlphaGoControl:
+        """Alternate search episodes and distillation until ``total_timesteps`` real control steps are searched."""
+        total_timesteps, callback = self._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        model, pool = self._sources()
+        if self.buffer is None:
+            width = self.search_config().max_children
+            self.buffer = ReplayBuffer(self.buffer_size, self.observation_space.shape[0], width)
+        callback.on_training_start(locals(), globals())
+        if self.bc_steps and self.num_timesteps == 0:
+            self.logger.record("train/bc_loss", self.behaviour_clone(model, pool, self.bc_steps))
+        while self.num_timesteps < total_timesteps:
+            if not self._collect(model, pool, callback, total_timesteps):
+                break
+            self.iterations += 1
+            self.train()
+            if log_interval and self.iterations % log_interval == 0:
+                self._dump_logs()
+        callback.on_training_end()
+        return self
+
+    def _collect(self, model: PhysicsModel, pool: SegmentPool, callback, total_timesteps: int) -> bool:
+        """One iteration of search over fresh segments; False when a callback asks to stop."""
+        search = self._make_search()
+        rows_before = model.rows
+        task = ControlTask.start(model, pool.sample(self.rng, self.n_workers))
+        returns = np.zeros(len(task))
+        callback.on_rollout_start()
+        for _ in range(self.episode_steps):
+            batch, rewards, actions = search_step(task, search)
+            self.buffer.add(batch)
+            returns += rewards
+            self.num_timesteps += len(task)
+            self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
+            callback.update_locals(locals())
+            if not callback.on_step():
+                self.model_rows += model.rows - rows_before
+                return False
+            if task.done or self.num_timesteps >= total_timesteps:
+                break
+        self.model_rows += model.rows - rows_before
+        self.ep_info_buffer.extend({"r": float(r), "l": self.episode_steps} for r in returns)
+        callback.on_rollout_end()
+        return True
+
+    def _dump_logs(self) -> None:
+        self.logger.record("time/iterations", self.iterations, exclude="tensorboard")
+        if self.ep_info_buffer:
+            self.logger.record("rollout/search_return_mean", safe_mean([ep["r"] for ep in self.ep_info_buffer]))
+        self.logger.record("rollout/model_rows", self.model_rows)
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(step=self.num_timesteps)
