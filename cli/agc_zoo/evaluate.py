@@ -10,13 +10,14 @@ import typer
 from rich.table import Table
 
 from agc_zoo.output import check_writable, console, progress_bar, write_json
-from sb3_agc.controllers import BUILTIN, controller_factory
+from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
-from sb3_agc.search import PRESETS, Planner, preset
+from sb3_agc.search import PRESETS, preset
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
+from sb3_agc.zoo.evaluation import make_factory
 
 COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
 
@@ -44,17 +45,7 @@ def parse_settings(pairs: list[str]) -> dict:
     return settings
 
 
-def make_factory(controller: str, settings: dict):
-    """Batched-controller builder for a built-in controller, a controller file, or a search preset."""
-    if controller in PRESETS:
-        config = preset(controller, **settings)
-        return lambda sim: Planner(sim, config)
-    if settings:
-        raise AGCError(f"search settings apply to the search presets ({', '.join(PRESETS)}), not to {controller!r}")
-    return controller_factory(controller)
-
-
-CONTROLLER_HELP = f"{', '.join(BUILTIN)}, a challenge-style controller .py file, or a search: {', '.join(PRESETS)}."
+CONTROLLER_HELP = f"{', '.join(BUILTIN)}, a challenge controller .py, a search ({', '.join(PRESETS)}), or a trained .zip."
 
 
 def eval_command(
@@ -69,6 +60,8 @@ def eval_command(
     sigma: Annotated[float | None, typer.Option(help="Search: std of the Gaussian action proposals.")] = None,
     horizon: Annotated[int | None, typer.Option(help="Search: rollout steps after the tree.")] = None,
     setting: Annotated[list[str] | None, typer.Option("--set", help="Search: any setting, as key=value.")] = None,
+    search: Annotated[bool, typer.Option("--search", help="With a .zip: plan around the trained policy.")] = False,
+    algo: Annotated[str | None, typer.Option(help="With a .zip: its algorithm, if the path does not say.")] = None,
 ) -> None:
     """Evaluate a controller or a search planner with the exact, batched simulator (all segments in lockstep)."""
     if json_out is not None:
@@ -76,7 +69,7 @@ def eval_command(
     settings = parse_settings(setting or [])
     named = {"depth": depth, "simulations": sims, "sigma": sigma, "horizon": horizon}
     settings.update({k: v for k, v in named.items() if v is not None})
-    factory = make_factory(controller, settings)
+    factory = make_factory(controller, settings, algo, search)
     physics = PhysicsModel(resolve_model(model))
     segments = resolve_segments(data, num_segs)
 
@@ -95,7 +88,7 @@ def eval_command(
     console.print(table)
     if json_out is not None:
         payload = {"controller": controller, "segments": results, "mean": mean, "stats": stats}
-        if controller in PRESETS:
-            payload["search"] = dataclasses.asdict(preset(controller, **settings))
+        if controller in PRESETS or search:
+            payload["search"] = dataclasses.asdict(preset(controller if controller in PRESETS else "guided-mcts", **settings))
         write_json(json_out, payload)
         console.print(f"wrote {json_out}")

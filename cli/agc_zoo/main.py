@@ -5,6 +5,7 @@ import sys
 import typer
 
 from agc_zoo import data
+from agc_zoo.compare import compare_command
 from agc_zoo.evaluate import eval_command
 from agc_zoo.train import train_command
 from sb3_agc.errors import AGCError
@@ -12,6 +13,7 @@ from sb3_agc.errors import AGCError
 app = typer.Typer(help="Expert-guided tree search and SB3 baselines on the Controls Challenge.", no_args_is_help=True)
 app.command("eval")(eval_command)
 app.command("train", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(train_command)
+app.command("compare")(compare_command)
 app.add_typer(data.app, name="data")
 
 

@@ -1,16 +1,20 @@
-"""Costs of trained models and planners on fixed segments, in bounded batches."""
+"""What the zoo can evaluate: built-in controllers, controller files, search planners and trained ``.zip`` models."""
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from sb3_agc import ENV_ID
+from sb3_agc.controllers import controller_factory
 from sb3_agc.envs.controller import PolicyController
-from sb3_agc.search import Planner, SearchConfig
-from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.rollout import evaluate
-from sb3_agc.sim.segments import Segment
+from sb3_agc.errors import AGCError
+from sb3_agc.search import PRESETS, Planner, preset
+from sb3_agc.sim.batch import BatchSim
+from sb3_agc.sim.rollout import BatchController
+from sb3_agc.zoo.registry import canonical, get_algo
 
 
 def policy_function(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
@@ -23,19 +27,54 @@ def policy_function(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
     return act
 
 
-def evaluate_model(
-    model: BaseAlgorithm,
-    physics: PhysicsModel,
-    segments: Sequence[Path | Segment],
-    search: SearchConfig | None = None,
-    batch_size: int = 256,
-    on_step: Callable[[int], None] | None = None,
-) -> list[dict]:
-    """Official costs of a trained model's policy alone, or, with ``search``, of a planner using it as the prior."""
-    act = policy_function(model)
-    if search is None:
-        factory = lambda sim: PolicyController(sim, act)  # noqa: E731
-    else:
+def load_trained(path: Path, algo: str | None = None) -> BaseAlgorithm:
+    """A saved ``.zip`` model; its algorithm is ``algo`` or read off the path (``logs/<algo>/...``, ``models/<Algo>/``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise AGCError(f"{path}: no such model file")
+    if algo is None:
+        for part in reversed(path.resolve().parts[:-1]):
+            try:
+                algo = canonical(part)
+                break
+            except AGCError:
+                continue
+    if algo is None:
+        raise AGCError(f"{path}: cannot tell which algorithm saved it; pass --algo")
+    try:
+        return get_algo(algo).load(path, device="cpu")
+    except Exception as e:  # a damaged or foreign archive
+        raise AGCError(f"{path}: not a saved {canonical(algo)} model ({e.__class__.__name__})") from None
+
+
+def training_record(path: Path) -> dict:
+    """The run's ``TinyPhysics-v0/args.yml`` beside a saved model (rl-zoo3 layout), or an empty record."""
+    record = Path(path).parent / ENV_ID / "args.yml"
+    return yaml.safe_load(record.read_text()) or {} if record.is_file() else {}
+
+
+def make_factory(
+    spec: str, settings: dict | None = None, algo: str | None = None, search: bool = False
+) -> Callable[[BatchSim], BatchController]:
+    """A builder of batched controllers for ``spec``.
+
+    :param spec: ``pid``/``pid-paper``/``zero``, a controller ``.py`` file, a search preset, or a trained ``.zip``
+    :param settings: search settings for a preset (or for ``search`` with a model)
+    :param algo: the algorithm of a ``.zip`` when its path does not say
+    :param search: with a ``.zip``, plan with guided MCTS around the model's policy instead of playing it alone
+    """
+    settings = dict(settings or {})
+    if spec.endswith(".zip"):
+        model = load_trained(Path(spec), algo)
+        act = policy_function(model)
+        if not search:
+            return lambda sim: PolicyController(sim, act)
+        config = preset("guided-mcts", **{"prior": "policy", **settings})
         value = getattr(model, "policy_value", None)
-        factory = lambda sim: Planner(sim, search, policy=act, value=value)  # noqa: E731
-    return evaluate(physics, segments, factory, batch_size, on_step=on_step)
+        return lambda sim: Planner(sim, config, policy=act, value=value)
+    if spec in PRESETS:
+        config = preset(spec, **settings)
+        return lambda sim: Planner(sim, config)
+    if settings or search:
+        raise AGCError(f"search settings apply to the search presets ({', '.join(PRESETS)}) and models, not {spec!r}")
+    return controller_factory(spec)

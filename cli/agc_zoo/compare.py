@@ -1,0 +1,86 @@
+"""``agc-zoo compare``: several controllers and trained models on the same segments, in one table."""
+
+import csv
+import time
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from agc_zoo.evaluate import COSTS, DataOption, ModelOption
+from agc_zoo.output import check_writable, console, progress_bar
+from sb3_agc.sim.assets import resolve_model, resolve_segments
+from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import evaluate
+from sb3_agc.zoo.evaluation import make_factory, training_record
+from sb3_agc.zoo.registry import canonical
+
+HEADER = [
+    "controller",
+    *(f"{c} {s}" for c in COSTS for s in ("mean", "std")),
+    "train env steps",
+    "train model rows",
+    "train wall s",
+    "eval s",
+]
+
+
+def label_of(entry: str) -> str:
+    """A trained model is named by its algorithm (from its path); anything else by itself."""
+    if entry.endswith(".zip"):
+        for part in reversed(Path(entry).resolve().parts[:-1]):
+            try:
+                return canonical(part)
+            except Exception:
+                continue
+    return entry
+
+
+def compare_command(
+    entries: Annotated[list[str], typer.Argument(help="Controllers, search presets and trained .zip models.")],
+    data: DataOption = None,
+    model: ModelOption = None,
+    num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Use the first N segments.")] = None,
+    out: Annotated[Path, typer.Option(help="Writes OUT.md and OUT.csv.")] = Path("zoo_results/compare"),
+    batch_size: Annotated[int, typer.Option(min=1, help="Segments simulated at once.")] = 256,
+) -> None:
+    """Evaluate every entry on the same segments and write one markdown and CSV table."""
+    md, table_csv = out.with_suffix(".md"), out.with_suffix(".csv")
+    for path in (md, table_csv):
+        check_writable(path)
+    factories = [make_factory(e) for e in entries]  # bad entries fail before any simulation
+    physics = PhysicsModel(resolve_model(model))
+    segments = resolve_segments(data, num_segs)
+
+    rows = []
+    with progress_bar() as progress:
+        for entry, factory in zip(entries, factories, strict=True):
+            task = progress.add_task(entry, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
+            start = time.perf_counter()
+            results = evaluate(physics, segments, factory, batch_size, on_step=lambda n, t=task: progress.advance(t, n))
+            record = training_record(Path(entry)) if entry.endswith(".zip") else {}
+            stats = [f(np.array([r[c] for r in results])) for c in COSTS for f in (np.mean, np.std)]
+            budget = [record.get("n_timesteps", ""), record.get("model_rows", ""), record.get("wall_s", "")]
+            rows.append([label_of(entry), *stats, *budget, time.perf_counter() - start])
+
+    table = Table(title=f"{len(segments)} segments")
+    for column in HEADER:
+        table.add_column(column, justify="left" if column == "controller" else "right")
+    formatted = [
+        [cell if isinstance(cell, str) else f"{cell:.3f}" if isinstance(cell, float) else str(cell) for cell in row]
+        for row in rows
+    ]
+    for row in formatted:
+        table.add_row(*row)
+    console.print(table)
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(table_csv, "w", newline="") as f:
+        csv.writer(f).writerows([HEADER, *rows])
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    lines += ["| " + " | ".join(row) + " |" for row in formatted]
+    md.write_text("\n".join(lines) + "\n")
+    console.print(f"wrote {md} and {table_csv}")
