@@ -27,10 +27,12 @@ from sb3_agc.sim.rollout import evaluate
 MARKER = "<!-- everything below is written by bench/planning.py -->"
 METHODS = ["pid", "mcts", "paper", "guided-mcts", "ablation-no-sampling", "ablation-no-rollouts"]
 SWEEP = {
-    "depth": [1, 3, 5],
-    "simulations": [8, 16, 32],
-    "sigma": [0.01, 0.02, 0.05],
-    "horizon": [5, 10, 20],
+    "depth": [1],
+    "simulations": [5],
+    "samples": [16],
+    "sigma": [0.01, 0.04],
+    "horizon": [4, 20],
+    "hold": [1],
 }
 
 
@@ -71,7 +73,7 @@ def main() -> None:
     parser.add_argument("--data")
     parser.add_argument("--model")
     parser.add_argument("--num-segs", type=int, default=12)
-    parser.add_argument("--sweep-segs", type=int, default=4)
+    parser.add_argument("--sweep-segs", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--no-sweep", action="store_true")

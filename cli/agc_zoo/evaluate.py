@@ -12,12 +12,12 @@ from rich.table import Table
 from agc_zoo.output import check_writable, console, progress_bar, write_json
 from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
-from sb3_agc.search import PRESETS, preset
+from sb3_agc.search import PRESETS
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
-from sb3_agc.zoo.evaluation import make_factory
+from sb3_agc.zoo.evaluation import make_factory, search_config
 
 COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
 
@@ -88,7 +88,8 @@ def eval_command(
     console.print(table)
     if json_out is not None:
         payload = {"controller": controller, "segments": results, "mean": mean, "stats": stats}
-        if controller in PRESETS or search:
-            payload["search"] = dataclasses.asdict(preset(controller if controller in PRESETS else "guided-mcts", **settings))
+        config = search_config(controller, settings, search)
+        if config is not None:
+            payload["search"] = dataclasses.asdict(config)
         write_json(json_out, payload)
         console.print(f"wrote {json_out}")

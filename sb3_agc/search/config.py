@@ -108,7 +108,21 @@ PRESETS: dict[str, SearchConfig] = {
     # Ablation B: PID-guided proposals at every level, but random rollouts.
     "ablation-no-rollouts": SearchConfig(rollout="random", guided_tree=False),
 }
-PRESETS["guided-mcts"] = PRESETS["paper"]  # replaced by the measured default below once tuned
+# The measured default (zoo_results/planning.md): guided sampling and guided rollouts, with the settings that made the
+# search's Q estimates precise enough to beat the PID: three root actions (the PID's own first) of 32 rollouts each on
+# common random numbers, the root offset held 5 steps, rollouts 15 steps past the plant's 3-5 step delay, and
+# expected step costs.
+PRESETS["guided-mcts"] = SearchConfig(
+    simulations=3,
+    wave=3,
+    samples=32,
+    hold=5,
+    horizon=12,
+    sigma=0.02,
+    common_noise=True,
+    include_prior=True,
+    expected_cost=True,
+)
 
 
 def preset(name: str, **changes) -> SearchConfig:

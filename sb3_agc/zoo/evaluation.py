@@ -11,7 +11,7 @@ from sb3_agc import ENV_ID
 from sb3_agc.controllers import controller_factory
 from sb3_agc.envs.controller import PolicyController
 from sb3_agc.errors import AGCError
-from sb3_agc.search import PRESETS, Planner, preset
+from sb3_agc.search import PRESETS, Planner, SearchConfig, preset
 from sb3_agc.sim.batch import BatchSim
 from sb3_agc.sim.rollout import BatchController
 from sb3_agc.zoo.registry import canonical, get_algo
@@ -53,6 +53,16 @@ def training_record(path: Path) -> dict:
     return yaml.safe_load(record.read_text()) or {} if record.is_file() else {}
 
 
+def search_config(spec: str, settings: dict | None = None, search: bool = False) -> SearchConfig | None:
+    """The search a spec plans with: a preset's, the policy-prior guided search for a ``.zip`` with ``search``, or
+    None for a controller that does not search."""
+    if spec in PRESETS:
+        return preset(spec, **(settings or {}))
+    if spec.endswith(".zip") and search:
+        return preset("guided-mcts", **{"prior": "policy", **(settings or {})})
+    return None
+
+
 def make_factory(
     spec: str, settings: dict | None = None, algo: str | None = None, search: bool = False
 ) -> Callable[[BatchSim], BatchController]:
@@ -63,17 +73,15 @@ def make_factory(
     :param algo: the algorithm of a ``.zip`` when its path does not say
     :param search: with a ``.zip``, plan with guided MCTS around the model's policy instead of playing it alone
     """
-    settings = dict(settings or {})
+    config = search_config(spec, settings, search)
     if spec.endswith(".zip"):
         model = load_trained(Path(spec), algo)
         act = policy_function(model)
-        if not search:
+        if config is None:
             return lambda sim: PolicyController(sim, act)
-        config = preset("guided-mcts", **{"prior": "policy", **settings})
         value = getattr(model, "policy_value", None)
         return lambda sim: Planner(sim, config, policy=act, value=value)
-    if spec in PRESETS:
-        config = preset(spec, **settings)
+    if config is not None:
         return lambda sim: Planner(sim, config)
     if settings or search:
         raise AGCError(f"search settings apply to the search presets ({', '.join(PRESETS)}) and models, not {spec!r}")

@@ -1,0 +1,107 @@
+"""agc-zoo train, eval and compare end to end on tiny budgets, in rl-zoo3's layout."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import yaml
+from agc_zoo.main import app
+from typer.testing import CliRunner
+
+from sb3_agc.errors import AGCError
+from sb3_agc.zoo.training import parse_params, read_config
+
+runner = CliRunner()
+TINY = {
+    "AlphaGoControl": [
+        "n_workers:2",
+        "episode_steps:4",
+        "batch_size:8",
+        "mcts_simulations:2",
+        "bc_steps:2",
+        "eval_freq:8",
+        "search_kwargs:dict(samples=2, horizon=1)",
+    ],
+    "PPO": ["n_envs:2", "n_steps:8", "batch_size:16", "n_epochs:1", "eval_freq:8"],
+}
+
+
+def train(tmp_path, algo: str):
+    args = [
+        "train",
+        algo,
+        "-n",
+        "16",
+        "--log-folder",
+        str(tmp_path / "logs"),
+        "--eval-segs",
+        "2",
+        "--synthetic",
+        "2",
+        "-params",
+        *TINY[algo],
+    ]
+    return runner.invoke(app, args, catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("zoo")
+    for algo in TINY:
+        result = train(tmp, algo)
+        assert result.exit_code == 0, result.output
+    return tmp
+
+
+@pytest.mark.parametrize("algo", list(TINY))
+def test_train_writes_the_rl_zoo3_layout(trained, algo):
+    run = trained / "logs" / algo.lower() / "TinyPhysics-v0_1"
+    for name in ("TinyPhysics-v0.zip", "best_model.zip", "evaluations.npz", "0.monitor.csv"):
+        assert (run / name).is_file(), name
+    config = yaml.safe_load((run / "TinyPhysics-v0" / "config.yml").read_text())
+    args = yaml.safe_load((run / "TinyPhysics-v0" / "args.yml").read_text())
+    assert config["n_timesteps"] == 16 and args["seed"] == 0 and args["model_rows"] > 0
+    assert len(np.load(run / "evaluations.npz")["timesteps"]) >= 1
+
+
+def test_a_second_run_gets_the_next_id(tmp_path):
+    for _ in range(2):
+        assert train(tmp_path, "PPO").exit_code == 0
+    assert sorted(p.name for p in (tmp_path / "logs" / "ppo").iterdir()) == ["TinyPhysics-v0_1", "TinyPhysics-v0_2"]
+
+
+def test_eval_and_compare_trained_models(trained, tmp_path, reference):
+    agc = trained / "logs" / "alphagocontrol" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip"
+    ppo = trained / "logs" / "ppo" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip"
+    out = tmp_path / "agc.json"
+    result = runner.invoke(app, ["eval", str(agc), "--num-segs", "2", "--json", str(out)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert len(json.loads(out.read_text())["segments"]) == 2
+
+    searched = tmp_path / "agc-search.json"
+    args = ["eval", str(agc), "--search", "--num-segs", "1", "--json", str(searched)]
+    args += ["--set", "samples=2", "--set", "horizon=1"]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert json.loads(searched.read_text())["search"]["prior"] == "policy"
+
+    prefix = tmp_path / "table"
+    args = ["compare", "pid", str(agc), str(ppo), "--num-segs", "2", "--out", str(prefix)]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    rows = list(csv.DictReader(open(prefix.with_suffix(".csv"))))
+    assert [r["controller"] for r in rows] == ["pid", "AlphaGoControl", "PPO"]
+    pid_mean = np.mean([reference["pid"][n]["total_cost"] for n in ("00000.csv", "00001.csv")])
+    assert float(rows[0]["total_cost mean"]) == pytest.approx(pid_mean, abs=1e-9)
+    assert int(rows[1]["train env steps"]) == 16 and int(rows[1]["train model rows"]) > 0
+    assert "| pid |" in prefix.with_suffix(".md").read_text()
+
+
+def test_config_and_params():
+    config = read_config("agc")
+    assert config["policy"] == "MlpPolicy" and config["n_timesteps"] > 0
+    assert parse_params(["lr:0.1", "name:abc", "kw:dict(a=1)"]) == {"lr": 0.1, "name": "abc", "kw": "dict(a=1)"}
+    with pytest.raises(AGCError, match="not key:value"):
+        parse_params(["oops"])
+    assert read_config("PPO")["n_envs"] == 16
