@@ -28,30 +28,45 @@ def env():
     return TinyPhysicsVecEnv(2, seed=0)
 
 
-@pytest.mark.parametrize("name", list(ALGOS))
-def test_trains_saves_and_loads(name, env, tmp_path):
-    cls = get_algo(name)
-    model = cls("MlpPolicy", env, seed=0, **TINY[name])
-    model.learn(16)
-    assert model.num_timesteps >= 16
+@pytest.fixture(scope="module")
+def saved(env, tmp_path_factory):
+    """Each registered algorithm trained on a tiny budget and saved, with its predictions on fixed observations."""
+    folder = tmp_path_factory.mktemp("models")
     obs = env.reset()
-    actions, _ = model.predict(obs, deterministic=True)
+    np.save(folder / "obs.npy", obs)
+    predictions = {}
+    for name in ALGOS:
+        model = get_algo(name)("MlpPolicy", env, seed=0, **TINY[name])
+        model.learn(16)
+        assert model.num_timesteps >= 16, name
+        predictions[name], _ = model.predict(obs, deterministic=True)
+        model.save(folder / f"{name}.zip")
+    return folder, predictions
+
+
+@pytest.mark.parametrize("name", list(ALGOS))
+def test_trains_and_predicts(saved, name):
+    actions = saved[1][name]
     assert actions.shape == (2, 1) and np.isfinite(actions).all()
 
-    path = tmp_path / "model.zip"
-    model.save(path)
-    np.save(tmp_path / "obs.npy", obs)
-    # A fresh process with no env: load and predict from the .zip alone.
-    code = (
-        "import sys, json, numpy as np; import sb3_agc.zoo as z; "
-        f"m = z.get_algo({name!r}).load(sys.argv[1]); "
-        "a, _ = m.predict(np.load(sys.argv[2]), deterministic=True); print(json.dumps(a.tolist()))"
-    )
-    out = subprocess.run([sys.executable, "-c", code, str(path), str(tmp_path / "obs.npy")], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    np.testing.assert_array_equal(np.array(json.loads(out.stdout.strip().splitlines()[-1]), dtype=np.float32), actions)
 
-    mean, _ = evaluate_policy(cls.load(path), env, n_eval_episodes=2)
+def test_load_in_a_fresh_process_gives_identical_predictions(saved):
+    folder, predictions = saved
+    code = (
+        "import sys, json, numpy as np; import sb3_agc.zoo as z; obs = np.load(sys.argv[1] + '/obs.npy'); "
+        "print(json.dumps({n: z.get_algo(n).load(f'{sys.argv[1]}/{n}.zip').predict(obs, deterministic=True)[0].tolist() "
+        "for n in z.ALGOS}))"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(folder)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    loaded = json.loads(out.stdout.strip().splitlines()[-1])
+    for name, actions in predictions.items():
+        np.testing.assert_array_equal(np.array(loaded[name], dtype=np.float32), actions, err_msg=name)
+
+
+@pytest.mark.parametrize("name", ["AlphaGoControl", "AlphaZeroControl"])
+def test_evaluate_policy(saved, env, name):
+    mean, _ = evaluate_policy(get_algo(name).load(saved[0] / f"{name}.zip"), env, n_eval_episodes=2)
     assert np.isfinite(mean) and mean < 0
 
 

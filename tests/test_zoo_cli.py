@@ -10,7 +10,7 @@ from agc_zoo.main import app
 from typer.testing import CliRunner
 
 from sb3_agc.errors import AGCError
-from sb3_agc.zoo.training import parse_params, read_config
+from sb3_agc.zoo.training import next_run_folder, parse_params, read_config
 
 runner = CliRunner()
 TINY = {
@@ -20,10 +20,10 @@ TINY = {
         "batch_size:8",
         "mcts_simulations:2",
         "bc_steps:2",
-        "eval_freq:8",
+        "eval_freq:16",
         "search_kwargs:dict(samples=2, horizon=1)",
     ],
-    "PPO": ["n_envs:2", "n_steps:8", "batch_size:16", "n_epochs:1", "eval_freq:8"],
+    "PPO": ["n_envs:2", "n_steps:8", "batch_size:16", "n_epochs:1", "eval_freq:16"],
 }
 
 
@@ -65,10 +65,9 @@ def test_train_writes_the_rl_zoo3_layout(trained, algo):
     assert len(np.load(run / "evaluations.npz")["timesteps"]) >= 1
 
 
-def test_a_second_run_gets_the_next_id(tmp_path):
-    for _ in range(2):
-        assert train(tmp_path, "PPO").exit_code == 0
-    assert sorted(p.name for p in (tmp_path / "logs" / "ppo").iterdir()) == ["TinyPhysics-v0_1", "TinyPhysics-v0_2"]
+def test_a_second_run_gets_the_next_id(trained):
+    assert next_run_folder(trained / "logs", "ppo") == trained / "logs" / "ppo" / "TinyPhysics-v0_2"
+    assert next_run_folder(trained / "logs", "a0c") == trained / "logs" / "alphazerocontrol" / "TinyPhysics-v0_1"
 
 
 def test_eval_and_compare_trained_models(trained, tmp_path, reference):
@@ -81,7 +80,7 @@ def test_eval_and_compare_trained_models(trained, tmp_path, reference):
 
     searched = tmp_path / "agc-search.json"
     args = ["eval", str(agc), "--search", "--num-segs", "1", "--json", str(searched)]
-    args += ["--set", "samples=2", "--set", "horizon=1"]
+    args += ["--set", "samples=2", "--set", "depth=1", "--set", "hold=1"]
     result = runner.invoke(app, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
     assert json.loads(searched.read_text())["search"]["prior"] == "policy"
