@@ -95,6 +95,13 @@ def main() -> None:
         "| method | total cost | ± std | vs PID | model rows / control step | s / control step | x PID time | rows/s ÷ raw |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
+    out = Path(args.out)
+    head = out.read_text().split(MARKER)[0] if out.exists() else "# Planning\n\n"
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def write() -> None:  # after every row, so an interrupted run keeps what it measured
+        out.write_text(head + "\n".join(lines) + "\n")
+
     table = {}
     for method in args.methods.split(","):
         table[method] = r = run(model, segments, method, args.seed)
@@ -105,6 +112,7 @@ def main() -> None:
         )
         print(line, flush=True)
         lines.append(line)
+        write()
 
     if not args.no_sweep:
         sweep_segments = segments[: args.sweep_segs]
@@ -125,11 +133,7 @@ def main() -> None:
                 )
                 print(line, flush=True)
                 lines.append(line)
-
-    out = Path(args.out)
-    head = out.read_text().split(MARKER)[0] if out.exists() else "# Planning\n\n"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(head + "\n".join(lines) + "\n")
+                write()
     print(f"wrote {out}")
 
 

@@ -104,3 +104,19 @@ def test_config_and_params():
     with pytest.raises(AGCError, match="not key:value"):
         parse_params(["oops"])
     assert read_config("PPO")["n_envs"] == 16
+
+
+def test_plots(trained, tmp_path):
+    runs = [str(trained / "logs" / algo.lower() / "TinyPhysics-v0_1") for algo in TINY]
+    rows = np.load(trained / "logs" / "ppo" / "TinyPhysics-v0_1" / "model_rows.npz")
+    assert rows["timesteps"].tolist() == [16] and rows["model_rows"][0] > 0
+    curves = tmp_path / "curves.png"
+    result = runner.invoke(app, ["plot", "curves", *runs, "--out", str(curves)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    agc = str(trained / "logs" / "alphagocontrol" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip")
+    traj = tmp_path / "traj.png"
+    args = ["plot", "trajectories", "pid", agc, "--segment", "00001.csv", "--out", str(traj)]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    for png in (curves, traj):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000

@@ -4,7 +4,7 @@ import sys
 
 import typer
 
-from agc_zoo import data
+from agc_zoo import data, plot
 from agc_zoo.compare import compare_command
 from agc_zoo.evaluate import eval_command
 from agc_zoo.train import train_command
@@ -15,6 +15,7 @@ app.command("eval")(eval_command)
 app.command("train", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(train_command)
 app.command("compare")(compare_command)
 app.add_typer(data.app, name="data")
+app.add_typer(plot.app, name="plot")
 
 
 def main() -> None:

@@ -1,10 +1,12 @@
 """Training runs in rl-zoo3's layout: configs, the train/held-back split, environments, callbacks and saving."""
 
 import ast
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch as th
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -92,6 +94,27 @@ def next_run_folder(log_folder: Path, algo: str) -> Path:
     return root / f"{ENV_ID}_{max(ids, default=0) + 1}"
 
 
+class RecordRows(BaseCallback):
+    """After each evaluation, records the training's env steps and model rows so far (for curves against compute).
+
+    :param physics: the training environments' model
+    :param path: the ``.npz`` written after each evaluation
+    """
+
+    def __init__(self, physics: PhysicsModel, path: Path):
+        super().__init__()
+        self.physics = physics
+        self.path = path
+        self.steps: list[int] = []
+        self.rows: list[int] = []
+
+    def _on_step(self) -> bool:
+        self.steps.append(self.num_timesteps)
+        self.rows.append(self.physics.rows)
+        np.savez(self.path, timesteps=np.array(self.steps), model_rows=np.array(self.rows))
+        return True
+
+
 @dataclass
 class Run:
     """One training run's pieces, built before anything is written.
@@ -116,33 +139,44 @@ class Run:
         return int(self.hyperparams["n_timesteps"])
 
     def build(self) -> BaseAlgorithm:
-        """The environments, the evaluation callback and the algorithm; the run folder is created here."""
+        """The environments, the algorithm and the evaluation callback; the run folder is created here, and removed
+        again if the algorithm rejects its hyperparameters."""
         self.folder.mkdir(parents=True, exist_ok=False)
+        try:
+            return self._build()
+        except BaseException:
+            shutil.rmtree(self.folder)
+            raise
+
+    def _build(self) -> BaseAlgorithm:
         n_envs = int(self.hyperparams.get("n_envs", 1))
         env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments)
         env = VecMonitor(env, str(self.folder / "0.monitor.csv"))
+        cls = get_algo(self.algo)
+        try:
+            self.model = cls(
+                self.hyperparams.get("policy", "MlpPolicy"), env, seed=self.seed, **build_kwargs(self.hyperparams)
+            )
+        except (TypeError, ValueError) as e:
+            raise AGCError(f"{self.algo}: bad hyperparameter ({e})") from None
         # The evaluation env has its own model instance, so ``physics.rows`` counts training rows only.
         eval_physics = PhysicsModel(self.physics.path)
         n_eval = min(len(self.eval_segments), 16)
         eval_env = VecMonitor(TinyPhysicsVecEnv(n_eval, model=eval_physics, seed=self.seed + 1, segments=self.eval_segments))
         eval_freq = int(self.hyperparams.get("eval_freq", max(1, self.n_timesteps // 5)))
+        steps_per_call = getattr(self.model, "n_workers", n_envs)  # env steps between two callback calls
         self.callbacks.append(
             EvalCallback(
                 eval_env,
+                callback_after_eval=RecordRows(self.physics, self.folder / "model_rows.npz"),
                 n_eval_episodes=int(self.hyperparams.get("eval_episodes", eval_env.num_envs)),
-                eval_freq=max(1, eval_freq // n_envs),
+                eval_freq=max(1, eval_freq // steps_per_call),
                 best_model_save_path=str(self.folder),
                 log_path=str(self.folder),
                 deterministic=True,
                 verbose=0,
             )
         )
-        cls = get_algo(self.algo)
-        kwargs = build_kwargs(self.hyperparams)
-        try:
-            self.model = cls(self.hyperparams.get("policy", "MlpPolicy"), env, seed=self.seed, **kwargs)
-        except TypeError as e:
-            raise AGCError(f"{self.algo}: bad hyperparameter ({e})") from None
         return self.model
 
     def save(self, args: dict[str, Any]) -> Path:
