@@ -293,7 +293,7 @@ class AlphaGoControl(BaseAlgorithm):
         returns = np.zeros(len(task))
         callback.on_rollout_start()
         for _ in range(self.episode_steps):
-            batch, rewards, actions = search_step(task, search)
+            batch, rewards = search_step(task, search)
             self.buffer.add(batch)
             returns += rewards
             self.num_timesteps += len(task)

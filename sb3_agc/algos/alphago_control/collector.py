@@ -60,8 +60,8 @@ class ReplayBuffer:
         return SearchBatch(*(getattr(self.data, f)[rows] for f in ("obs", "actions", "target", "value")))
 
 
-def search_step(task: ControlTask, search) -> tuple[SearchBatch, np.ndarray, np.ndarray]:
-    """Search every row of ``task``, play the chosen actions, and return the targets, rewards and played actions."""
+def search_step(task: ControlTask, search) -> tuple[SearchBatch, np.ndarray]:
+    """Search every row of ``task``, play the chosen actions, and return the distillation targets and the rewards."""
     obs = task.observe()
     result = search.search(task)
     batch = SearchBatch(
@@ -70,5 +70,4 @@ def search_step(task: ControlTask, search) -> tuple[SearchBatch, np.ndarray, np.
         result.target.astype(np.float32),
         result.value.astype(np.float32),
     )
-    rewards = task.step(result.action)
-    return batch, rewards, result.action
+    return batch, task.step(result.action)
