@@ -108,10 +108,10 @@ PRESETS: dict[str, SearchConfig] = {
     # Ablation B: PID-guided proposals at every level, but random rollouts.
     "ablation-no-rollouts": SearchConfig(rollout="random", guided_tree=False),
 }
-# The measured default (zoo_results/planning.md): guided sampling and guided rollouts, with the settings that made the
-# search's Q estimates precise enough to beat the PID: three root actions (the PID's own first) of 32 rollouts each on
-# common random numbers, the root offset held 5 steps, rollouts 15 steps past the plant's 3-5 step delay, and
-# expected step costs.
+# The best measured default so far (zoo_results/planning.md): guided sampling and guided rollouts with precise root Q
+# estimates: three root actions (the PID's own first) of 32 rollouts each on common random numbers, the root offset
+# held 5 steps, rollouts 15 steps past the plant's 3-5 step delay, and expected step costs. It beat the PID by 9.6% on
+# segment 00001 but ends 2.9% above it over the 12 shared segments.
 PRESETS["guided-mcts"] = SearchConfig(
     simulations=3,
     wave=3,
