@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from sim_throughput import raw_rate  # noqa: E402  (a sibling bench script)
 
 from sb3_agc.controllers import controller_factory
 from sb3_agc.search import Planner, preset
@@ -57,17 +58,6 @@ def run(model: PhysicsModel, segments, method: str, seed: int, **settings) -> di
     }
 
 
-def raw_rate(model: PhysicsModel, batch: int = 64, seconds: float = 3.0) -> float:
-    rng = np.random.default_rng(0)
-    states = rng.normal(size=(batch, 20, 4)).astype(np.float32)
-    tokens = rng.integers(0, 1024, size=(batch, 20))
-    calls, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        model.logits(states, tokens)
-        calls += 1
-    return calls * batch / (time.perf_counter() - start)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data")
@@ -82,7 +72,7 @@ def main() -> None:
 
     model = PhysicsModel(resolve_model(args.model))
     segments = resolve_segments(args.data, args.num_segs)
-    raw = raw_rate(model)
+    raw = raw_rate(model, batch=64, seconds=3.0)
     source = args.data or os.environ.get("AGC_DATA", "the default data")
     lines = [
         MARKER,

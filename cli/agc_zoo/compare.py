@@ -15,8 +15,7 @@ from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
-from sb3_agc.zoo.evaluation import make_factory, training_record
-from sb3_agc.zoo.registry import canonical
+from sb3_agc.zoo.evaluation import algo_from_path, make_factory, training_record
 
 HEADER = [
     "controller",
@@ -30,13 +29,7 @@ HEADER = [
 
 def label_of(entry: str) -> str:
     """A trained model is named by its algorithm (from its path); anything else by itself."""
-    if entry.endswith(".zip"):
-        for part in reversed(Path(entry).resolve().parts[:-1]):
-            try:
-                return canonical(part)
-            except Exception:
-                continue
-    return entry
+    return (algo_from_path(Path(entry)) or entry) if entry.endswith(".zip") else entry
 
 
 def compare_command(

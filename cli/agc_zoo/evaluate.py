@@ -18,6 +18,7 @@ from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory, search_config
+from sb3_agc.zoo.training import parse_value
 
 COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
 
@@ -31,17 +32,12 @@ ModelOption = Annotated[
 
 def parse_settings(pairs: list[str]) -> dict:
     """``key=value`` search settings, with values read as Python literals where they parse as one."""
-    import ast
-
     settings = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep or not key:
             raise AGCError(f"search setting {pair!r} is not key=value")
-        try:
-            settings[key] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            settings[key] = value
+        settings[key] = parse_value(value)
     return settings
 
 

@@ -27,18 +27,22 @@ def policy_function(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
     return act
 
 
+def algo_from_path(path: Path) -> str | None:
+    """The algorithm named by a model's folders (``logs/<algo>/...``, ``models/<Algo>/...``), if any."""
+    for part in reversed(Path(path).resolve().parts[:-1]):
+        try:
+            return canonical(part)
+        except AGCError:
+            continue
+    return None
+
+
 def load_trained(path: Path, algo: str | None = None) -> BaseAlgorithm:
     """A saved ``.zip`` model; its algorithm is ``algo`` or read off the path (``logs/<algo>/...``, ``models/<Algo>/``)."""
     path = Path(path)
     if not path.is_file():
         raise AGCError(f"{path}: no such model file")
-    if algo is None:
-        for part in reversed(path.resolve().parts[:-1]):
-            try:
-                algo = canonical(part)
-                break
-            except AGCError:
-                continue
+    algo = algo or algo_from_path(path)
     if algo is None:
         raise AGCError(f"{path}: cannot tell which algorithm saved it; pass --algo")
     try:
