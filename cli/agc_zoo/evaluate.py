@@ -11,14 +11,13 @@ from rich.table import Table
 
 from agc_zoo.output import check_writable, console, progress_bar, write_json
 from sb3_agc.controllers import BUILTIN
-from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory, search_config
-from sb3_agc.zoo.training import parse_value
+from sb3_agc.zoo.training import parse_params
 
 COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
 
@@ -28,17 +27,6 @@ DataOption = Annotated[
 ModelOption = Annotated[
     Path | None, typer.Option("--model", help="tinyphysics.onnx (default: AGC_MODEL, the cache, or a download).")
 ]
-
-
-def parse_settings(pairs: list[str]) -> dict:
-    """``key=value`` search settings, with values read as Python literals where they parse as one."""
-    settings = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or not key:
-            raise AGCError(f"search setting {pair!r} is not key=value")
-        settings[key] = parse_value(value)
-    return settings
 
 
 CONTROLLER_HELP = f"{', '.join(BUILTIN)}, a challenge controller .py, a search ({', '.join(PRESETS)}), or a trained .zip."
@@ -62,7 +50,7 @@ def eval_command(
     """Evaluate a controller or a search planner with the exact, batched simulator (all segments in lockstep)."""
     if json_out is not None:
         check_writable(json_out)
-    settings = parse_settings(setting or [])
+    settings = parse_params(setting or [], sep="=", what="search setting")
     named = {"depth": depth, "simulations": sims, "sigma": sigma, "horizon": horizon}
     settings.update({k: v for k, v in named.items() if v is not None})
     factory = make_factory(controller, settings, algo, search)

@@ -49,13 +49,13 @@ def parse_value(text: str) -> Any:
         return text
 
 
-def parse_params(tokens: list[str]) -> dict[str, Any]:
-    """rl-zoo3's ``-params key:value ...`` overrides."""
+def parse_params(tokens: list[str], sep: str = ":", what: str = "hyperparameter") -> dict[str, Any]:
+    """rl-zoo3's ``-params key:value ...`` overrides (or, with ``sep="="``, eval's ``--set key=value``)."""
     params = {}
     for token in tokens:
-        key, sep, value = token.partition(":")
-        if not sep or not key:
-            raise AGCError(f"hyperparameter {token!r} is not key:value")
+        key, found, value = token.partition(sep)
+        if not found or not key:
+            raise AGCError(f"{what} {token!r} is not key{sep}value")
         params[key] = parse_value(value)
     return params
 
