@@ -104,3 +104,38 @@ def test_registry_names():
     assert canonical("ppo") == "PPO"
     with pytest.raises(AGCError, match="unknown algorithm"):
         canonical("dqn")
+
+
+@pytest.mark.parametrize("name", list(ALGOS))
+def test_onnx_export_matches_predict(saved, name, tmp_path):
+    import onnxruntime as ort
+
+    from sb3_agc.zoo.export import export_onnx
+
+    folder, _ = saved
+    model = get_algo(name).load(folder / f"{name}.zip")
+    obs = np.concatenate([np.load(folder / "obs.npy"), np.random.default_rng(0).normal(size=(30, 304))]).astype(np.float32)
+    path = export_onnx(model, tmp_path / "policy.onnx")
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    exported = session.run(None, {"obs": obs})[0]
+    expected, _ = model.predict(obs, deterministic=True)
+    assert exported.shape == expected.shape == (32, 1)
+    np.testing.assert_allclose(exported, expected, atol=1e-5, rtol=0)
+    assert np.ptp(expected) > 0  # the observations span different actions, so the check is not vacuous
+
+
+@pytest.mark.parametrize("name", ["AlphaGoControl", "PPO"])
+def test_same_seed_gives_same_weights_and_costs(name):
+    runs = []
+    for _ in range(2):
+        env = TinyPhysicsVecEnv(2, seed=3)
+        model = get_algo(name)("MlpPolicy", env, seed=3, **TINY[name]).learn(16)
+        weights = {k: v.clone() for k, v in model.policy.state_dict().items()}
+        runs.append((weights, evaluate_policy(model, env, n_eval_episodes=2, return_episode_rewards=True)[0]))
+    (w1, costs1), (w2, costs2) = runs
+    assert w1.keys() == w2.keys()
+    for key in w1:
+        assert (w1[key] == w2[key]).all(), key
+    assert costs1 == costs2
+    other = get_algo(name)("MlpPolicy", TinyPhysicsVecEnv(2, seed=4), seed=4, **TINY[name]).learn(16)
+    assert any((other.policy.state_dict()[k] != w1[k]).any() for k in w1)  # the seed does matter

@@ -9,7 +9,7 @@ from stable_baselines3.common.env_checker import check_env
 import sb3_agc  # noqa: F401  (registers the env)
 from sb3_agc.controllers import OFFICIAL_GAINS
 from sb3_agc.envs import EPISODE_STEPS, OBS_SIZE, TinyPhysicsVecEnv
-from sb3_agc.envs.task import INTEGRAL_SCALE
+from sb3_agc.envs.features import INTEGRAL_SCALE
 
 
 def run_expert(env):

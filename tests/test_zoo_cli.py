@@ -97,6 +97,48 @@ def test_eval_and_compare_trained_models(trained, tmp_path, reference):
     assert "| pid |" in prefix.with_suffix(".md").read_text()
 
 
+def test_challenge_export_gives_the_same_costs(trained, tmp_path):
+    agc = trained / "logs" / "alphagocontrol" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip"
+    folder = tmp_path / "controllers"
+    result = runner.invoke(app, ["export", str(agc), "--format", "challenge", "--out", str(folder)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    source = (folder / "alphagocontrol.py").read_text()
+    imports = {line.split()[1] for line in source.splitlines() if line.startswith(("import ", "from "))}
+    assert imports == {"numpy", "pathlib", "onnxruntime", "."}  # numpy and onnxruntime only, besides the stdlib
+    assert (folder / "alphagocontrol.onnx").is_file()
+
+    costs = {}
+    for spec in (str(agc), str(folder / "alphagocontrol.py")):
+        out = tmp_path / f"{len(costs)}.json"
+        result = runner.invoke(app, ["eval", spec, "--num-segs", "3", "--json", str(out)], catch_exceptions=False)
+        assert result.exit_code == 0, result.output
+        costs[spec] = [s["total_cost"] for s in json.loads(out.read_text())["segments"]]
+    exported, original = costs[str(folder / "alphagocontrol.py")], costs[str(agc)]
+    np.testing.assert_allclose(exported, original, rtol=1e-9)
+
+    again = runner.invoke(app, ["export", str(agc), "--format", "challenge", "--out", str(folder)])
+    assert again.exit_code != 0 and "already exists" in str(again.exception)
+
+
+def test_continue_training_from_a_saved_model(trained, tmp_path):
+    first = trained / "logs" / "ppo" / "TinyPhysics-v0_1"
+    args = ["train", "ppo", "-n", "16", "-i", str(first / "TinyPhysics-v0.zip"), "--log-folder", str(tmp_path)]
+    args += ["--eval-segs", "2", "--synthetic", "2", "-params", *TINY["PPO"]]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    before = yaml.safe_load((first / "TinyPhysics-v0" / "args.yml").read_text())
+    after = yaml.safe_load((tmp_path / "ppo" / "TinyPhysics-v0_1" / "TinyPhysics-v0" / "args.yml").read_text())
+    assert before["total_timesteps"] == 16 and after["total_timesteps"] == 32  # counts on from the saved steps
+    assert after["model_rows"] > before["model_rows"] and after["trained_agent"].endswith("TinyPhysics-v0.zip")
+
+    missing = runner.invoke(app, ["train", "ppo", "-i", str(tmp_path / "nope.zip"), "--log-folder", str(tmp_path)])
+    assert missing.exit_code != 0 and "no such saved model" in str(missing.exception)
+    agc = str(first / "TinyPhysics-v0.zip").replace("ppo", "alphagocontrol")
+    wrong = runner.invoke(app, [*args[:5], agc, *args[6:]])
+    assert wrong.exit_code != 0 and "cannot continue it as PPO" in str(wrong.exception)
+    assert sorted(p.name for p in (tmp_path / "ppo").iterdir()) == ["TinyPhysics-v0_1"]  # failed runs leave nothing
+
+
 def test_config_and_params():
     config = read_config("agc")
     assert config["policy"] == "MlpPolicy" and config["n_timesteps"] > 0

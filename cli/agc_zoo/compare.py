@@ -56,7 +56,11 @@ def compare_command(
             results = evaluate(physics, segments, factory, batch_size, on_step=lambda n, t=task: progress.advance(t, n))
             record = training_record(Path(entry)) if entry.endswith(".zip") else {}
             stats = [f(np.array([r[c] for r in results])) for c in COSTS for f in (np.mean, np.std)]
-            budget = [record.get("n_timesteps", ""), record.get("model_rows", ""), record.get("wall_s", "")]
+            budget = [
+                record.get("total_timesteps", record.get("n_timesteps", "")),
+                record.get("model_rows", ""),
+                record.get("wall_s", ""),
+            ]
             rows.append([label_of(entry), *stats, *budget, time.perf_counter() - start])
 
     table = Table(title=f"{len(segments)} segments")

@@ -7,6 +7,7 @@ import typer
 from agc_zoo import data, plot
 from agc_zoo.compare import compare_command
 from agc_zoo.evaluate import eval_command
+from agc_zoo.export import export_command
 from agc_zoo.train import train_command
 from sb3_agc.errors import AGCError
 
@@ -14,6 +15,7 @@ app = typer.Typer(help="Expert-guided tree search and SB3 baselines on the Contr
 app.command("eval")(eval_command)
 app.command("train", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(train_command)
 app.command("compare")(compare_command)
+app.command("export")(export_command)
 app.add_typer(data.app, name="data")
 app.add_typer(plot.app, name="plot")
 

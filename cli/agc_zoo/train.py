@@ -17,7 +17,7 @@ from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
-from sb3_agc.zoo.evaluation import policy_function
+from sb3_agc.zoo.evaluation import policy_function, training_record
 from sb3_agc.zoo.registry import canonical
 from sb3_agc.zoo.training import Run, next_run_folder, parse_params, read_config, split_segments
 
@@ -30,12 +30,13 @@ class RichProgress(BaseCallback):
         self.total = total
 
     def _on_training_start(self) -> None:
+        self.start = self.num_timesteps  # a continued run counts on from its saved steps
         self.bar = progress_bar()
         self.bar.start()
         self.task = self.bar.add_task("training", total=self.total)
 
     def _on_step(self) -> bool:
-        self.bar.update(self.task, completed=min(self.num_timesteps, self.total))
+        self.bar.update(self.task, completed=min(self.num_timesteps - self.start, self.total))
         return True
 
     def _on_training_end(self) -> None:
@@ -53,6 +54,9 @@ def train_command(
     model: ModelOption = None,
     eval_segs: Annotated[int, typer.Option(min=1, help="Held-back segments for evaluation.")] = 4,
     synthetic: Annotated[int, typer.Option(min=0, help="Built-in synthetic segments added to training.")] = 200,
+    trained_agent: Annotated[
+        Path | None, typer.Option("--trained-agent", "-i", help="Continue training this saved .zip for N more steps.")
+    ] = None,
 ) -> None:
     """Train ALGO on TinyPhysics-v0 (extra hyperparameters: -params key:value ...)."""
     extra = list(ctx.args)
@@ -66,9 +70,13 @@ def train_command(
         hyperparams["n_timesteps"] = n_timesteps
     physics = PhysicsModel(resolve_model(model))
     train_segments, eval_segments = split_segments(data, eval_segs, synthetic)
-    run = Run(name, hyperparams, next_run_folder(log_folder, name), seed, train_segments, eval_segments, physics)
+    folder = next_run_folder(log_folder, name)
+    before = training_record(trained_agent) if trained_agent else {}  # the continued run's budget counts on
+    rows_before, wall_before = int(before.get("model_rows", 0)), float(before.get("wall_s", 0.0))
+    run = Run(name, hyperparams, folder, seed, train_segments, eval_segments, physics, trained_agent, rows_before)
     learner = run.build()
-    console.print(f"training {name} for {run.n_timesteps} steps into {run.folder}")
+    since = f" (continuing {trained_agent} from step {learner.num_timesteps})" if trained_agent else ""
+    console.print(f"training {name} for {run.n_timesteps} steps into {run.folder}{since}")
     args = {
         "algo": name,
         "n_timesteps": run.n_timesteps,
@@ -78,17 +86,20 @@ def train_command(
         "eval_segs": eval_segs,
         "synthetic": synthetic,
         "params": extra,
+        "trained_agent": str(trained_agent) if trained_agent else None,
     }
     start = time.perf_counter()
     try:
-        learner.learn(run.n_timesteps, callback=[*run.callbacks, RichProgress(run.n_timesteps)])
+        callbacks = [*run.callbacks, RichProgress(run.n_timesteps)]
+        learner.learn(run.n_timesteps, callback=callbacks, reset_num_timesteps=trained_agent is None)
     except KeyboardInterrupt:
         path = run.save({**args, "interrupted_at": learner.num_timesteps})
         err_console.print(f"interrupted: saved {path} after {learner.num_timesteps} steps")
         raise typer.Exit(130) from None
-    wall = time.perf_counter() - start
-    path = run.save({**args, "wall_s": wall, "model_rows": physics.rows})
-    console.print(f"saved {path} ({wall:.0f} s, {physics.rows} model rows)")
+    wall = wall_before + time.perf_counter() - start
+    rows = rows_before + physics.rows
+    path = run.save({**args, "total_timesteps": learner.num_timesteps, "wall_s": wall, "model_rows": rows})
+    console.print(f"saved {path} ({wall:.0f} s, {rows} model rows in all)")
     report(learner, physics, eval_segments, name)
 
 

@@ -5,8 +5,9 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from sb3_agc.envs.features import OBS_SIZE
 from sb3_agc.envs.pool import SegmentPool, load_model
-from sb3_agc.envs.task import OBS_SIZE, ControlTask
+from sb3_agc.envs.task import ControlTask
 from sb3_agc.sim.constants import STEER_RANGE
 from sb3_agc.sim.model import PhysicsModel
 

@@ -1,42 +1,17 @@
 """The control task over a batch of segments: warm-up, observations, per-step rewards and the PID prior.
 
-Observation layout (304 float32 values, the paper's size), at control step ``t``:
-
-====================  =====  ================================================================
-slice                 size   content
-====================  =====  ================================================================
-0                     1      target lateral acceleration at ``t``
-1                     1      current lateral acceleration (the result of step ``t - 1``)
-2                     1      v_ego at ``t`` / 30
-3                     1      a_ego at ``t``
-4                     1      roll lateral acceleration at ``t``
-5:54                  49     future target, rows ``t+1 .. t+49`` (repeating the last row past the end)
-54:103                49     future roll lateral acceleration
-103:152               49     future v_ego / 30
-152:201               49     future a_ego
-201:251               50     the last 50 steer actions, oldest first
-251:301               50     the last 50 lateral accelerations, oldest first
-301                   1      PID error ``target - current``
-302                   1      PID integral including this step's error, / 10
-303                   1      PID previous error
-====================  =====  ================================================================
-
-Lateral accelerations are in m/s^2 (mostly within +-3), steer within +-2; speed is scaled to about [0, 1.3] and the
-integral by 1/10, so that all features are of order one. The PID action is linear in the last three features.
+The observation's layout is documented in :mod:`sb3_agc.envs.features`.
 """
 
 import numpy as np
 
 from sb3_agc.controllers import OFFICIAL_GAINS, BatchPID
+from sb3_agc.envs.features import HISTORY, observation
 from sb3_agc.sim.batch import BatchSim
 from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX, FUTURE_PLAN_STEPS
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import Segment, SegmentBatch
 
-HISTORY = 50
-OBS_SIZE = 5 + 4 * (FUTURE_PLAN_STEPS - 1) + 2 * HISTORY + 3
-V_SCALE = 1 / 30
-INTEGRAL_SCALE = 1 / 10
 EPISODE_STEPS = COST_END_IDX - CONTROL_START_IDX
 
 
@@ -76,28 +51,20 @@ class ControlTask:
         return self.pid.peek(*self.errors_inputs())
 
     def observe(self) -> np.ndarray:
+        """The observation of each row, ``[rows, OBS_SIZE]`` (see :mod:`sb3_agc.envs.features`)."""
         t, s, d, sim = self.sim.t, self.sim.seg, self.sim.data, self.sim
-        target, current = self.errors_inputs()
-        error = target - current
         future = slice(t + 1, t + FUTURE_PLAN_STEPS)
         past = slice(t - HISTORY, t)
-        parts = [
-            target[:, None],
-            current[:, None],
-            d.v_ego[s, t, None] * V_SCALE,
-            d.a_ego[s, t, None],
-            d.roll_lataccel[s, t, None],
-            d.target[s, future],
-            d.roll_lataccel[s, future],
-            d.v_ego[s, future] * V_SCALE,
-            d.a_ego[s, future],
-            sim.action[:, past],
+        shown = np.arange(t - HISTORY, t) >= CONTROL_START_IDX  # warm-up steers are never shown to a controller
+        return observation(
+            *self.errors_inputs(),
+            (d.roll_lataccel[s, t], d.v_ego[s, t], d.a_ego[s, t]),
+            (d.target[s, future], d.roll_lataccel[s, future], d.v_ego[s, future], d.a_ego[s, future]),
+            np.where(shown, sim.action[:, past], 0.0),
             sim.lataccel[:, past],
-            error[:, None],
-            (self.pid.integral + error)[:, None] * INTEGRAL_SCALE,
-            self.pid.prev_error[:, None],
-        ]
-        return np.concatenate(parts, axis=1).astype(np.float32)
+            self.pid.integral,
+            self.pid.prev_error,
+        )
 
     def step(self, action: np.ndarray, uniforms: np.ndarray | None = None) -> np.ndarray:
         """Play one action per row; returns each row's reward, minus its share of the official total cost.

@@ -99,18 +99,20 @@ class RecordRows(BaseCallback):
 
     :param physics: the training environments' model
     :param path: the ``.npz`` written after each evaluation
+    :param offset: rows spent before this run (by the run a continued model came from)
     """
 
-    def __init__(self, physics: PhysicsModel, path: Path):
+    def __init__(self, physics: PhysicsModel, path: Path, offset: int = 0):
         super().__init__()
         self.physics = physics
         self.path = path
+        self.offset = offset
         self.steps: list[int] = []
         self.rows: list[int] = []
 
     def _on_step(self) -> bool:
         self.steps.append(self.num_timesteps)
-        self.rows.append(self.physics.rows)
+        self.rows.append(self.offset + self.physics.rows)
         np.savez(self.path, timesteps=np.array(self.steps), model_rows=np.array(self.rows))
         return True
 
@@ -131,6 +133,8 @@ class Run:
     train_segments: list
     eval_segments: list
     physics: PhysicsModel
+    trained_agent: Path | None = None
+    rows_before: int = 0
     callbacks: list[BaseCallback] = field(default_factory=list)
     model: BaseAlgorithm | None = None
 
@@ -153,12 +157,14 @@ class Run:
         env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments)
         env = VecMonitor(env, str(self.folder / "0.monitor.csv"))
         cls = get_algo(self.algo)
-        try:
-            self.model = cls(
-                self.hyperparams.get("policy", "MlpPolicy"), env, seed=self.seed, **build_kwargs(self.hyperparams)
-            )
-        except (TypeError, ValueError) as e:
-            raise AGCError(f"{self.algo}: bad hyperparameter ({e})") from None
+        kwargs = build_kwargs(self.hyperparams)
+        if self.trained_agent is not None:
+            self.model = self._load(cls, env, {k: v for k, v in kwargs.items() if k != "policy_kwargs"})
+        else:
+            try:
+                self.model = cls(self.hyperparams.get("policy", "MlpPolicy"), env, seed=self.seed, **kwargs)
+            except (TypeError, ValueError) as e:
+                raise AGCError(f"{self.algo}: bad hyperparameter ({e})") from None
         # The evaluation env has its own model instance, so ``physics.rows`` counts training rows only.
         eval_physics = PhysicsModel(self.physics.path)
         n_eval = min(len(self.eval_segments), 16)
@@ -168,7 +174,7 @@ class Run:
         self.callbacks.append(
             EvalCallback(
                 eval_env,
-                callback_after_eval=RecordRows(self.physics, self.folder / "model_rows.npz"),
+                callback_after_eval=RecordRows(self.physics, self.folder / "model_rows.npz", self.rows_before),
                 n_eval_episodes=int(self.hyperparams.get("eval_episodes", eval_env.num_envs)),
                 eval_freq=max(1, eval_freq // steps_per_call),
                 best_model_save_path=str(self.folder),
@@ -178,6 +184,17 @@ class Run:
             )
         )
         return self.model
+
+    def _load(self, cls: type[BaseAlgorithm], env, kwargs: dict[str, Any]) -> BaseAlgorithm:
+        """The saved model to continue (rl-zoo3's ``-i``), on the new env, with the config's hyperparameters except
+        the network's shape, which the saved weights fix."""
+        path = Path(self.trained_agent)
+        if path.suffix != ".zip" or not path.is_file():
+            raise AGCError(f"{path}: no such saved model (.zip) to continue from")
+        try:
+            return cls.load(path, env=env, seed=self.seed, device="cpu", **kwargs)
+        except Exception as e:  # a damaged archive, another algorithm's model, or mismatched spaces
+            raise AGCError(f"{path}: cannot continue it as {self.algo} ({e.__class__.__name__}: {e})") from None
 
     def save(self, args: dict[str, Any]) -> Path:
         """The final model and rl-zoo3's ``TinyPhysics-v0/config.yml`` and ``args.yml``."""

@@ -253,7 +253,7 @@ class AlphaGoControl(BaseAlgorithm):
         for key, items in losses.items():
             self.logger.record(f"train/{key}", float(np.mean(items)))
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/std", float(th.exp(self.policy.log_std).mean()))
+        self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
 
     def learn(
         self: SelfAlphaGoControl,

@@ -1,0 +1,165 @@
+"""Take a trained policy anywhere: an ONNX file for onnxruntime alone, and a drop-in challenge controller.
+
+The ONNX graph maps observations ``[batch, 304]`` (float32, input ``obs``) to the deterministic action ``[batch, 1]``
+(output ``action``), post-processed as ``model.predict`` does: clipped to the action space, or unscaled from a squashed
+policy's [-1, 1]. The challenge controller is one ``.py`` file beside its ``.onnx``: it builds the observation from the
+official ``update()`` arguments with the env's own feature code (:mod:`sb3_agc.envs.features`, copied in) and needs
+only numpy and onnxruntime.
+"""
+
+import inspect
+import keyword
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import torch
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from sb3_agc.controllers.pid import OFFICIAL_GAINS
+from sb3_agc.envs import features
+from sb3_agc.errors import AGCError
+from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
+
+
+class DeterministicPolicy(torch.nn.Module):
+    """An SB3 policy's deterministic action with ``predict``'s post-processing, as one traceable module."""
+
+    def __init__(self, model: BaseAlgorithm):
+        super().__init__()
+        self.policy = model.policy
+        space = model.action_space
+        self.register_buffer("low", torch.as_tensor(space.low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(space.high, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        actions = self.policy._predict(obs, deterministic=True).reshape(-1, *self.low.shape)
+        if self.policy.squash_output:
+            return self.low + 0.5 * (actions + 1.0) * (self.high - self.low)
+        return torch.clamp(actions, self.low, self.high)
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Call ``write(tmp_path)`` and move the result into place, so a reader never sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def export_onnx(model: BaseAlgorithm, out: Path) -> Path:
+    """Write the model's deterministic policy as ONNX (needs the ``onnx`` package, the ``export`` extra)."""
+    try:
+        import onnx  # noqa: F401  (torch's exporter serialises with it)
+    except ImportError:
+        raise AGCError("ONNX export needs the onnx package: pip install 'sb3-agc[export]'") from None
+    module = DeterministicPolicy(model).eval()
+    example = torch.zeros((1, *model.observation_space.shape), dtype=torch.float32)
+
+    def write(tmp: str) -> None:
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation and tracer notes
+            torch.onnx.export(
+                module,
+                (example,),
+                tmp,
+                input_names=["obs"],
+                output_names=["action"],
+                dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}},
+                dynamo=False,
+            )
+
+    _atomic_write(Path(out), write)
+    return Path(out)
+
+
+CONTROLLER = '''
+# ---- the controller ---------------------------------------------------------------------------------------------------
+from pathlib import Path
+
+import onnxruntime as ort
+
+from . import BaseController
+
+CONTEXT_LENGTH = {context}
+CONTROL_START_IDX = {control_start}
+STEER_RANGE = {steer_range}
+PID_GAINS = {gains}
+
+
+class Controller(BaseController):
+    """{algo} policy exported by sb3-agc; its network is ``{onnx_name}`` beside this file."""
+
+    def __init__(self):
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = 1
+        path = Path(__file__).with_name("{onnx_name}")
+        self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        self.t = CONTEXT_LENGTH  # the simulator step of the next call: it calls on every step from CONTEXT_LENGTH
+        self.actions = [0.0] * HISTORY  # warm-up steers are not shown to controllers: 0, as in the env
+        self.lataccels = []
+        self.integral = 0.0
+        self.prev_error = 0.0
+
+    def update(self, target_lataccel, current_lataccel, state, future_plan):
+        self.lataccels.append(current_lataccel)
+        error = target_lataccel - current_lataccel
+        if self.t >= CONTROL_START_IDX:
+            plan = [_padded(values, now) for values, now in zip(future_plan, (target_lataccel, *state))]
+            obs = observation(
+                np.array([target_lataccel]),
+                np.array([current_lataccel]),
+                tuple(np.array([x]) for x in state),
+                tuple(p[None] for p in plan),
+                np.array([self.actions[-HISTORY:]]),
+                np.array([self.lataccels[-HISTORY:]]),
+                np.array([self.integral]),
+                np.array([self.prev_error]),
+            )
+            action = float(self.session.run(None, {{"obs": obs}})[0].reshape(-1)[0])
+            self.actions.append(min(max(action, STEER_RANGE[0]), STEER_RANGE[1]))
+        else:
+            p, i, d = PID_GAINS
+            action = p * error + i * (self.integral + error) + d * (error - self.prev_error)
+        self.integral += error
+        self.prev_error = error
+        self.t += 1
+        return action
+
+
+def _padded(values, now):
+    """A plan row of PLAN_STEPS values, repeating its last value past the segment's end (``now`` if it is empty)."""
+    values = list(values) or [now]
+    return np.array(values + [values[-1]] * (PLAN_STEPS - len(values)), dtype=np.float64)[:PLAN_STEPS]
+'''
+
+
+def export_challenge(model: BaseAlgorithm, folder: Path, name: str, algo: str) -> tuple[Path, Path]:
+    """Write ``folder/<name>.py`` and ``folder/<name>.onnx``: a controller the official challenge loads as
+    ``--controller <name>`` when the two files are copied into its ``controllers/`` folder."""
+    if not name.isidentifier() or keyword.iskeyword(name):
+        raise AGCError(f"controller name {name!r} must be a Python identifier (the challenge imports it as a module)")
+    folder = Path(folder)
+    onnx_path = export_onnx(model, folder / f"{name}.onnx")
+    source = inspect.getsource(features)
+    source += CONTROLLER.format(
+        context=CONTEXT_LENGTH,
+        control_start=CONTROL_START_IDX,
+        steer_range=tuple(float(x) for x in STEER_RANGE),
+        gains=tuple(OFFICIAL_GAINS),
+        algo=algo,
+        onnx_name=onnx_path.name,
+    )
+    py_path = folder / f"{name}.py"
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_text(source)
+
+    _atomic_write(py_path, write)
+    return py_path, onnx_path
