@@ -11,12 +11,14 @@ from rich.table import Table
 
 from agc_zoo.output import check_writable, console, progress_bar, write_json
 from sb3_agc.controllers import BUILTIN
+from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory, search_config
+from sb3_agc.zoo.results import ResultsLog
 from sb3_agc.zoo.training import parse_params
 
 COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
@@ -46,25 +48,41 @@ def eval_command(
     setting: Annotated[list[str] | None, typer.Option("--set", help="Search: any setting, as key=value.")] = None,
     search: Annotated[bool, typer.Option("--search", help="With a .zip: plan around the trained policy.")] = False,
     algo: Annotated[str | None, typer.Option(help="With a .zip: its algorithm, if the path does not say.")] = None,
+    jsonl: Annotated[
+        Path | None, typer.Option("--jsonl", help="Append each finished batch's per-segment costs to this JSON-lines file.")
+    ] = None,
+    resume: Annotated[bool, typer.Option(help="With --jsonl: skip the segments the file already holds.")] = False,
 ) -> None:
     """Evaluate a controller or a search planner with the exact, batched simulator (all segments in lockstep)."""
     if json_out is not None:
         check_writable(json_out)
+    if resume and jsonl is None:
+        raise AGCError("--resume needs --jsonl, the file of the evaluation to continue")
     settings = parse_params(setting or [], sep="=", what="search setting")
     named = {"depth": depth, "simulations": sims, "sigma": sigma, "horizon": horizon}
     settings.update({k: v for k, v in named.items() if v is not None})
     factory = make_factory(controller, settings, algo, search)
+    config = search_config(controller, settings, search)
     physics = PhysicsModel(resolve_model(model))
     segments = resolve_segments(data, num_segs)
+    header = {"controller": controller, "search": dataclasses.asdict(config) if config else None, "settings": settings}
+    log = ResultsLog(jsonl, header, resume) if jsonl is not None else None
+    done = log.done if log is not None else {}
+    todo = [s for s in segments if s.name not in done]
+    if done:
+        console.print(f"resuming {jsonl}: {len(segments) - len(todo)} of {len(segments)} segments already done")
 
     start = time.perf_counter()
     with progress_bar() as progress:
-        task = progress.add_task(f"eval {controller}", total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
-        results = evaluate(physics, segments, factory, batch_size, on_step=lambda rows: progress.advance(task, rows))
+        task = progress.add_task(f"eval {controller}", total=len(todo) * (COST_END_IDX - CONTEXT_LENGTH))
+        on_batch = log.append if log is not None else None
+        new = evaluate(physics, todo, factory, batch_size, on_batch, on_step=lambda rows: progress.advance(task, rows))
     wall = time.perf_counter() - start
+    finished = {**done, **{r["name"]: r for r in new}}
+    results = [finished[s.name] for s in segments]
 
     mean = {k: float(np.mean([r[k] for r in results])) for k in COSTS}
-    stats = {"wall_s": wall, **physics.stats()}
+    stats = {"wall_s": wall, **physics.stats(), "resumed_segments": len(segments) - len(todo)}
     table = Table(title=f"{controller} on {len(results)} segments")
     for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "wall s"):
         table.add_column(column, justify="left" if column == "controller" else "right")
@@ -72,7 +90,6 @@ def eval_command(
     console.print(table)
     if json_out is not None:
         payload = {"controller": controller, "segments": results, "mean": mean, "stats": stats}
-        config = search_config(controller, settings, search)
         if config is not None:
             payload["search"] = dataclasses.asdict(config)
         write_json(json_out, payload)

@@ -1,0 +1,60 @@
+"""Per-segment results written as they come (JSON lines), so that a killed evaluation can resume where it stopped."""
+
+import json
+import os
+from pathlib import Path
+
+from sb3_agc.errors import AGCError
+
+
+class ResultsLog:
+    """A JSON-lines file: one header line saying what is evaluated, then one line per finished segment.
+
+    Each batch's lines are flushed and synced as soon as the batch ends, so a kill loses at most the batch in flight.
+    On resume, a torn last line (a kill mid-write) is cut off and the header must match the evaluation's.
+
+    :param path: the ``.jsonl`` file
+    :param header: what is evaluated (controller and settings); a resumed file must hold the same
+    :param resume: continue an existing file instead of refusing to touch it
+    """
+
+    def __init__(self, path: Path, header: dict, resume: bool = False):
+        self.path = Path(path)
+        self.done: dict[str, dict] = {}
+        header = json.loads(json.dumps(header, default=str))  # as it reads back
+        if self.path.is_dir():
+            raise AGCError(f"{self.path}: is a folder, not a results file")
+        exists = self.path.is_file() and self.path.stat().st_size > 0
+        if exists and not resume:
+            raise AGCError(f"{self.path}: already holds results; pass --resume to continue it, or choose another file")
+        if exists:
+            self._read(header)
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._write([{"header": header}])
+
+    def _read(self, header: dict) -> None:
+        raw = self.path.read_bytes()
+        complete = raw[: raw.rfind(b"\n") + 1]  # everything up to the last full line
+        lines = complete.decode().splitlines()
+        try:
+            records = [json.loads(line) for line in lines]
+        except json.JSONDecodeError:
+            raise AGCError(f"{self.path}: not a results file written by agc-zoo eval") from None
+        if not records or records[0].get("header") != header:
+            raise AGCError(f"{self.path}: holds results of another evaluation; its header differs from this one's")
+        if len(complete) < len(raw):
+            with open(self.path, "r+b") as f:
+                f.truncate(len(complete))
+        self.done = {r["name"]: r for r in records[1:]}
+
+    def _write(self, records: list[dict]) -> None:
+        with open(self.path, "a") as f:
+            f.writelines(json.dumps(r) + "\n" for r in records)
+            f.flush()
+            os.fsync(f.fileno())
+
+    def append(self, results: list[dict]) -> None:
+        """Record a finished batch."""
+        self._write(results)
+        self.done.update((r["name"], r) for r in results)
