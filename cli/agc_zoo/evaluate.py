@@ -75,7 +75,7 @@ def eval_command(
     start = time.perf_counter()
     with progress_bar() as progress:
         task = progress.add_task(f"eval {controller}", total=len(todo) * (COST_END_IDX - CONTEXT_LENGTH))
-        on_batch = log.append if log is not None else None
+        on_batch = (lambda results, sim: log.append(results)) if log is not None else None
         new = evaluate(physics, todo, factory, batch_size, on_batch, on_step=lambda rows: progress.advance(task, rows))
     wall = time.perf_counter() - start
     finished = {**done, **{r["name"]: r for r in new}}

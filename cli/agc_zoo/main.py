@@ -8,6 +8,7 @@ from agc_zoo import data, plot
 from agc_zoo.compare import compare_command
 from agc_zoo.evaluate import eval_command
 from agc_zoo.export import export_command
+from agc_zoo.report import report_command
 from agc_zoo.train import train_command
 from sb3_agc.errors import AGCError
 
@@ -16,6 +17,7 @@ app.command("eval")(eval_command)
 app.command("train", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(train_command)
 app.command("compare")(compare_command)
 app.command("export")(export_command)
+app.command("report")(report_command)
 app.add_typer(data.app, name="data")
 app.add_typer(plot.app, name="plot")
 

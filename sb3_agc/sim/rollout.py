@@ -45,7 +45,7 @@ def evaluate(
     segments: Iterable[Path | Segment],
     make_controller: Callable[[BatchSim], BatchController],
     batch_size: int = 256,
-    on_batch: Callable[[list[dict]], None] | None = None,
+    on_batch: Callable[[list[dict], BatchSim], None] | None = None,
     on_step: Callable[[int], None] | None = None,
 ) -> list[dict]:
     """The official costs of a controller on each segment, simulating ``batch_size`` segments at a time.
@@ -53,7 +53,7 @@ def evaluate(
     Only one batch's segments and histories are held at once, so thousands of segments run in bounded memory.
 
     :param make_controller: builds a fresh controller for a new batch's rows
-    :param on_batch: called with each finished batch's results
+    :param on_batch: called with each finished batch's results and its simulation
     :param on_step: see :func:`rollout`
     :return: one ``{"name", "lataccel_cost", "jerk_cost", "total_cost"}`` per segment, in order
     """
@@ -65,5 +65,5 @@ def evaluate(
         done = [{"name": s.name, **{k: float(v[i]) for k, v in costs.items()}} for i, s in enumerate(loaded)]
         results.extend(done)
         if on_batch is not None:
-            on_batch(done)
+            on_batch(done, sim)
     return results

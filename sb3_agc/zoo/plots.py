@@ -3,6 +3,7 @@
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO, NamedTuple
 
 import numpy as np
 
@@ -51,30 +52,79 @@ def learning_curves(runs: dict[str, Path], out: Path) -> Path:
         axis.grid(alpha=0.3)
         axis.legend()
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    save_figure(fig, out)
     return out
+
+
+class Trace(NamedTuple):
+    """One segment's cost window under one controller."""
+
+    target: np.ndarray
+    actual: np.ndarray
+    action: np.ndarray
+    total_cost: float
+
+
+def trace_of(sim: BatchSim, row: int) -> Trace:
+    """Row ``row`` of a finished simulation."""
+    window = slice(CONTROL_START_IDX, COST_END_IDX)
+    return Trace(
+        sim.target_at(window)[row], sim.lataccel[row, window], sim.action[row, window], sim.costs()["total_cost"][row]
+    )
+
+
+def trace(physics: PhysicsModel, segment: Segment, factory: Callable[[BatchSim], BatchController]) -> Trace:
+    """Simulate one segment under a controller."""
+    sim = BatchSim(physics, SegmentBatch.stack([segment]))
+    rollout(sim, factory(sim))
+    return trace_of(sim, 0)
+
+
+def trajectory_figure(traces: dict[str, Trace], name: str):
+    """Target, actual lateral acceleration and action over the cost window of one segment, one panel per controller."""
+    plt = pyplot()
+    fig, axes = plt.subplots(len(traces), 1, figsize=(10, 2.6 * len(traces)), sharex=True, squeeze=False)
+    steps = np.arange(CONTROL_START_IDX, COST_END_IDX)
+    for axis, (label, t) in zip(axes[:, 0], traces.items(), strict=True):
+        axis.plot(steps, t.target, color="tab:blue", label="target")
+        axis.plot(steps, t.actual, color="tab:red", label="actual")
+        axis.plot(steps, t.action, color="tab:green", alpha=0.7, label="action")
+        axis.set_title(f"{label}: total cost {t.total_cost:.1f}", fontsize=10)
+        axis.grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel(f"step ({name})")
+    fig.tight_layout()
+    return fig
+
+
+def histogram_figure(costs: dict[str, np.ndarray]):
+    """The distribution of total cost over segments, one panel per controller on shared log-spaced bins."""
+    plt = pyplot()
+    values = np.concatenate([np.asarray(c, dtype=np.float64) for c in costs.values()])
+    lo, hi = max(values.min(), 1e-3), max(values.max(), 1e-3 * 1.01)
+    bins = np.geomspace(lo, hi * 1.0001, 25) if hi > lo else 10
+    fig, axes = plt.subplots(len(costs), 1, figsize=(8, 2.2 * len(costs)), sharex=True, squeeze=False)
+    for axis, (label, c) in zip(axes[:, 0], costs.items(), strict=True):
+        axis.hist(np.maximum(c, lo), bins=bins, color="tab:blue", alpha=0.8)
+        axis.set_title(f"{label}: mean {np.mean(c):.2f} over {len(c)} segments", fontsize=10)
+        axis.set_ylabel("segments")
+        axis.set_xscale("log")
+        axis.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("total cost")
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig, out: Path | BinaryIO) -> None:
+    """Write a figure as PNG (to a path or a binary stream) and free it."""
+    fig.savefig(out, dpi=110, format="png")
+    pyplot().close(fig)
 
 
 def trajectories(
     physics: PhysicsModel, segment: Segment, controllers: dict[str, Callable[[BatchSim], BatchController]], out: Path
 ) -> Path:
-    """Target, actual lateral acceleration and action over the cost window of one segment, one panel per controller."""
-    plt = pyplot()
-    fig, axes = plt.subplots(len(controllers), 1, figsize=(10, 2.6 * len(controllers)), sharex=True, squeeze=False)
-    steps = np.arange(CONTROL_START_IDX, COST_END_IDX)
-    for axis, (label, factory) in zip(axes[:, 0], controllers.items(), strict=True):
-        sim = BatchSim(physics, SegmentBatch.stack([segment]))
-        rollout(sim, factory(sim))
-        cost = sim.costs()["total_cost"][0]
-        axis.plot(steps, sim.target_at(slice(CONTROL_START_IDX, COST_END_IDX))[0], color="tab:blue", label="target")
-        axis.plot(steps, sim.lataccel[0, CONTROL_START_IDX:COST_END_IDX], color="tab:red", label="actual")
-        axis.plot(steps, sim.action[0, CONTROL_START_IDX:COST_END_IDX], color="tab:green", alpha=0.7, label="action")
-        axis.set_title(f"{label}: total cost {cost:.1f}", fontsize=10)
-        axis.grid(alpha=0.3)
-    axes[0, 0].legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel(f"step ({segment.name})")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    """The trajectory figure of one segment under each controller, as a PNG file."""
+    traces = {label: trace(physics, segment, factory) for label, factory in controllers.items()}
+    save_figure(trajectory_figure(traces, segment.name), out)
     return out

@@ -1,0 +1,56 @@
+"""``agc-zoo report``: an HTML page comparing controllers on the same segments."""
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from agc_zoo.compare import label_of
+from agc_zoo.evaluate import DataOption, ModelOption
+from agc_zoo.output import check_writable, console, progress_bar
+from sb3_agc.errors import AGCError
+from sb3_agc.sim.assets import resolve_model, resolve_segments
+from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import evaluate
+from sb3_agc.zoo.evaluation import make_factory
+from sb3_agc.zoo.plots import trace_of
+from sb3_agc.zoo.report import write_report
+
+
+def report_command(
+    entries: Annotated[list[str], typer.Argument(help="Controllers, search presets and trained .zip models.")],
+    data: DataOption = None,
+    model: ModelOption = None,
+    num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Use the first N segments.")] = None,
+    samples: Annotated[int, typer.Option(min=0, help="Segments shown as sample trajectories.")] = 3,
+    out: Annotated[Path, typer.Option(help="HTML file to write.")] = Path("report.html"),
+    batch_size: Annotated[int, typer.Option(min=1, help="Segments simulated at once.")] = 256,
+) -> None:
+    """Evaluate every entry on the same segments and write a self-contained HTML report."""
+    check_writable(out)
+    labels = [label_of(e) for e in entries]
+    if len(set(labels)) < len(labels):
+        raise AGCError(f"two entries would share a label ({', '.join(labels)}); compare distinct controllers")
+    factories = [make_factory(e) for e in entries]  # bad entries fail before any simulation
+    physics = PhysicsModel(resolve_model(model))
+    segments = resolve_segments(data, num_segs)
+    shown = {s.name for s in segments[:samples]}
+
+    results: dict[str, list[dict]] = {}
+    traces: dict[str, dict] = {s.name: {} for s in segments[:samples]}
+    with progress_bar() as progress:
+        for label, factory in zip(labels, factories, strict=True):
+            task = progress.add_task(label, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
+
+            def keep(batch, sim, label=label):
+                for row, r in enumerate(batch):
+                    if r["name"] in shown:
+                        traces[r["name"]][label] = trace_of(sim, row)
+
+            on_step = lambda n, t=task: progress.advance(t, n)  # noqa: E731
+            results[label] = evaluate(physics, segments, factory, batch_size, keep, on_step)
+    meta = f"{len(segments)} segments; command: agc-zoo {shlex.join(sys.argv[1:])}" if sys.argv[1:] else ""
+    console.print(f"wrote {write_report(out, results, traces, meta or f'{len(segments)} segments')}")

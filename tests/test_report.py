@@ -1,0 +1,47 @@
+"""agc-zoo report: one self-contained HTML page whose images render in headless Chromium."""
+
+import base64
+import re
+import shutil
+import subprocess
+
+import pytest
+from agc_zoo.main import app
+from typer.testing import CliRunner
+
+runner = CliRunner()
+IMAGE = re.compile(r'<img alt="[^"]*" src="data:image/png;base64,([A-Za-z0-9+/=]+)">')
+PROBE = (
+    "<script>document.body.dataset.rendered = Array.from(document.images)"
+    ".filter(i => i.complete && i.naturalWidth > 300 && i.naturalHeight > 100).length;</script>"
+)
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "report.html"
+    args = ["report", "pid", "zero", "--num-segs", "3", "--samples", "2", "--out", str(out)]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_report_is_self_contained(report):
+    page = report.read_text()
+    images = IMAGE.findall(page)
+    assert len(images) == 1 + 2  # the histograms, then one trajectory figure per sample segment
+    for data in images:
+        assert base64.b64decode(data)[:8] == b"\x89PNG\r\n\x1a\n"
+    assert page.count("<img") == len(images)
+    assert not re.search(r"(href|src)=\"(?!data:)", page) and "@import" not in page and "url(" not in page
+    rows = re.findall(r"<tr><td>(\w+)</td><td>3</td>", page)
+    assert rows == ["pid", "zero"]
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="needs Debian's chromium package")
+def test_report_images_render_in_chromium(report, tmp_path):
+    probed = tmp_path / "probed.html"
+    probed.write_text(report.read_text().replace("</body>", PROBE + "</body>"))
+    command = ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", probed.as_uri()]
+    dom = subprocess.run(command, capture_output=True, text=True, timeout=120).stdout
+    assert 'data-rendered="3"' in dom
