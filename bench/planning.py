@@ -29,11 +29,12 @@ MARKER = "<!-- everything below is written by bench/planning.py -->"
 METHODS = ["pid", "mcts", "paper", "guided-mcts", "ablation-no-sampling", "ablation-no-rollouts"]
 SWEEP = {
     "depth": [1],
-    "simulations": [5],
-    "samples": [16],
-    "sigma": [0.01, 0.04],
-    "horizon": [4, 20],
+    "simulations": [4, 8, 32],
+    "sigma": [0.02, 0.1],
+    "horizon": [7, 27],
     "hold": [1],
+    "warm_start": [False],
+    "transitions": ["sample"],
 }
 
 

@@ -65,8 +65,9 @@ def test_same_seed_same_actions(task):
     assert not np.array_equal(a.actions, c.actions)
 
 
-def test_sigma_zero_plays_exactly_the_pid(model, segment_files, reference):
-    config = preset("paper", sigma=0.0, simulations=4, wave=4, depth=2)
+@pytest.mark.parametrize("name", ["paper", "guided-mcts"])
+def test_sigma_zero_plays_exactly_the_pid(model, segment_files, reference, name):
+    config = preset(name, sigma=0.0, simulations=4, wave=4, depth=2, horizon=3)
     results = evaluate(model, segment_files[:2], lambda sim: Planner(sim, config))
     for r in results:
         assert r["total_cost"] == pytest.approx(reference["pid"][r["name"]]["total_cost"], abs=1e-9)
@@ -82,6 +83,36 @@ def test_searching_leaves_the_official_stream_untouched(task, model, segment_fil
     costs = live.sim.costs()["total_cost"]
     for i, f in enumerate(segment_files[:2]):
         assert costs[i] == pytest.approx(reference["pid"][f.name]["total_cost"], abs=1e-9)
+
+
+def test_expected_transitions_are_the_mean_of_sampled_ones(task):
+    before = task.sim.lataccel.copy()
+    a, b = (task.branch(np.arange(3), np.random.default_rng(seed), expected=True) for seed in (1, 2))
+    for _ in range(10):
+        a.step(a.expert_action())
+        b.step(b.expert_action())
+    np.testing.assert_array_equal(a.sim.lataccel, b.sim.lataccel)  # no sampling noise, whatever the generator
+    np.testing.assert_array_equal(task.sim.lataccel, before)
+
+    draws = 4000
+    sampled = task.branch(np.repeat(np.arange(3), draws), np.random.default_rng(0))
+    expected = task.branch(np.arange(3), np.random.default_rng(0), expected=True)
+    sampled.step(sampled.expert_action())
+    expected.step(expected.expert_action())
+    values = sampled.sim.current.reshape(3, draws)
+    error = np.abs(values.mean(axis=1) - expected.sim.current)
+    assert (error < 4 * values.std(axis=1) / np.sqrt(draws) + 1e-9).all()
+
+
+def test_warm_start_offers_the_prior_then_the_previous_plan(task):
+    search = GuidedMCTS(preset("guided-mcts", simulations=5, wave=5, horizon=3))
+    first = search.search(task)
+    pid = task.expert_action()
+    second = search.search(task)
+    np.testing.assert_allclose(second.actions[:, 0], pid)
+    np.testing.assert_allclose(second.actions[:, 1], np.clip(first.action, -2, 2))
+    assert np.isfinite(second.actions).all() and (second.visits == 1).all()  # one deterministic visit per child
+    assert (first.action != pid).any()  # the search does move off the PID
 
 
 def test_settings_are_checked():

@@ -8,6 +8,7 @@ from sb3_agc.errors import AGCError
 PRIORS = ("pid", "uniform", "policy")
 ROLLOUTS = ("pid", "random", "policy", "value")
 CHOICES = ("q", "visits", "mean", "fit")
+TRANSITIONS = ("sample", "expected")
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,13 @@ class SearchConfig:
         random numbers), so that children visited equally often are compared on the same noise
     :param include_prior: the first root child is the prior's mean action itself
     :param expected_cost: score each simulated step by its cost's expectation over the token distribution instead of
-        the sampled token's cost (unbiased, lower variance; the history still follows the sampled token)
+        the sampled token's cost (unbiased, lower variance; the history still follows the simulated value)
+    :param transitions: how the search's simulated steps pick the next lateral acceleration: ``sample`` (a token
+        drawn as the simulator does) or ``expected`` (the expectation of the clipped prediction, so that a return is a
+        deterministic function of the actions and one rollout per child compares children without sampling noise)
+    :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous
+        search chose, and offer that previous plan as a candidate (after the prior's own action with
+        ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
     :param choose: the played action: ``q`` (highest Q), ``visits`` (most visited), ``mean`` (softmax(Q/tau)-weighted),
         or ``fit`` (the peak of a visit-weighted quadratic fit of Q over the root actions, kept within their range)
     :param seed: seed of the search's own generator
@@ -64,6 +71,8 @@ class SearchConfig:
     common_noise: bool = False
     include_prior: bool = False
     expected_cost: bool = False
+    transitions: str = "sample"
+    warm_start: bool = False
     choose: str = "q"
     seed: int = 0
 
@@ -76,6 +85,7 @@ class SearchConfig:
             (self.prior in PRIORS, f"prior must be one of {', '.join(PRIORS)}"),
             (self.rollout in ROLLOUTS, f"rollout must be one of {', '.join(ROLLOUTS)}"),
             (self.choose in CHOICES, f"choose must be one of {', '.join(CHOICES)}"),
+            (self.transitions in TRANSITIONS, f"transitions must be one of {', '.join(TRANSITIONS)}"),
             (self.sigma >= 0, "sigma must be at least 0"),
             (self.widening_k > 0 and 0 <= self.widening_alpha <= 1, "widening needs k > 0 and 0 <= alpha <= 1"),
             (0 < self.gamma <= 1, "gamma must be in (0, 1]"),
@@ -108,18 +118,22 @@ PRESETS: dict[str, SearchConfig] = {
     # Ablation B: PID-guided proposals at every level, but random rollouts.
     "ablation-no-rollouts": SearchConfig(rollout="random", guided_tree=False),
 }
-# The best measured default so far (zoo_results/planning.md): guided sampling and guided rollouts with precise root Q
-# estimates: three root actions (the PID's own first) of 32 rollouts each on common random numbers, the root offset
-# held 5 steps, rollouts 15 steps past the plant's 3-5 step delay, and expected step costs. It beat the PID by 9.6% on
-# segment 00001 but ends 2.9% above it over the 12 shared segments.
+# The measured default (zoo_results/planning.md): PID-guided sampling and PID rollouts, planned on expected-value
+# transitions so that each root child's return is exact given its actions (no optimizer's curse from sampling
+# noise, so one rollout per child and a new child per simulation: widening with k = 1, alpha = 1). The root's
+# candidates are the PID's action, the previous step's plan (the PID plus the offset chosen last step) and Gaussian
+# draws around that plan; the offset is held 5 steps and the rollouts reach 20 steps, well past the plant's 3-5
+# step delay. Scores are expected step costs.
 PRESETS["guided-mcts"] = SearchConfig(
-    simulations=3,
-    wave=3,
-    samples=32,
+    simulations=16,
+    wave=16,
+    widening_k=1.0,
+    widening_alpha=1.0,
+    sigma=0.05,
     hold=5,
-    horizon=12,
-    sigma=0.02,
-    common_noise=True,
+    horizon=17,
+    transitions="expected",
+    warm_start=True,
     include_prior=True,
     expected_cost=True,
 )

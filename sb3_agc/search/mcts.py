@@ -80,6 +80,7 @@ class GuidedMCTS:
         self.policy = policy
         self.value = value
         self.rng = np.random.default_rng(config.seed)
+        self.previous: np.ndarray | None = None  # per root, the last chosen offset from the prior (warm_start)
 
     def _policy_action(self, kind: str, task: ControlTask) -> np.ndarray:
         if kind == "pid":
@@ -88,13 +89,12 @@ class GuidedMCTS:
             return np.asarray(self.policy(task.observe()), dtype=np.float64).reshape(len(task))
         return self.rng.uniform(*STEER_RANGE, size=len(task))
 
-    def _proposals(self, task: ControlTask) -> tuple[np.ndarray, np.ndarray | None]:
-        """Fresh action proposals for every row, and the prior's mean (None for the uniform prior)."""
+    def _proposals(self, task: ControlTask) -> np.ndarray:
+        """A fresh action proposal for every row below the root: N(prior, sigma^2), or uniform."""
         if self.config.prior == "uniform":
-            return self.rng.uniform(*STEER_RANGE, size=len(task)), None
+            return self.rng.uniform(*STEER_RANGE, size=len(task))
         mean = self._policy_action(self.config.prior, task)
-        noisy = mean + self.config.sigma * self.rng.standard_normal(len(task))
-        return np.clip(noisy, *STEER_RANGE), np.clip(mean, *STEER_RANGE)
+        return np.clip(mean + self.config.sigma * self.rng.standard_normal(len(task)), *STEER_RANGE)
 
     def _below_root_action(self, task: ControlTask) -> np.ndarray:
         kind = self.config.rollout if self.config.rollout != "value" else self.config.prior
@@ -112,18 +112,40 @@ class GuidedMCTS:
             trees.weight = (1 - cfg.dirichlet_fraction) + cfg.dirichlet_fraction * cfg.max_children * eta
         noise = self.rng.random((roots, cfg.simulations * cfg.samples, levels)) if cfg.common_noise else None
         rows_before = task.sim.model.rows
+        prior = None if cfg.prior == "uniform" else np.clip(self._policy_action(cfg.prior, task), *STEER_RANGE)
+        if cfg.warm_start and (self.previous is None or len(self.previous) != roots):
+            self.previous = np.zeros(roots)
+        centre = None if prior is None else np.clip(prior + self.previous, *STEER_RANGE) if cfg.warm_start else prior
         for start in range(0, cfg.simulations, cfg.wave):
-            self._wave(task, trees, min(cfg.wave, cfg.simulations - start), tree_levels, levels, noise)
-        return self._result(trees, task.sim.model.rows - rows_before)
+            self._wave(task, trees, min(cfg.wave, cfg.simulations - start), tree_levels, levels, noise, prior, centre)
+        result = self._result(trees, task.sim.model.rows - rows_before)
+        if cfg.warm_start and prior is not None:
+            self.previous = result.action - prior
+        return result
 
-    def _wave(self, task: ControlTask, trees: Trees, width: int, tree_levels: int, levels: int, noise) -> None:
+    def _root_offers(self, trees: Trees, rows: np.ndarray, prior: np.ndarray | None, centre: np.ndarray | None):
+        """The action each root would add if it widens now: the prior's own action first (``include_prior``), then
+        the previous plan (``warm_start``), then N(centre, sigma^2) draws (uniform without a prior)."""
+        cfg = self.config
+        if prior is None:
+            return self.rng.uniform(*STEER_RANGE, size=len(rows))
+        offer = np.clip(centre + cfg.sigma * self.rng.standard_normal(len(rows)), *STEER_RANGE)
+        fixed = [prior] if cfg.include_prior else []
+        if cfg.warm_start:
+            fixed.append(centre)
+        count = trees.n_children[:, 0]
+        for k, action in reversed(list(enumerate(fixed))):
+            offer = np.where(count == k, action, offer)
+        return offer
+
+    def _wave(self, task, trees: Trees, width: int, tree_levels: int, levels: int, noise, prior, centre) -> None:
         """``width`` simulations per root, each of ``samples`` rollouts, stepped together level by level."""
         cfg = self.config
         roots = len(task)
         sims = np.repeat(np.arange(roots), width)  # the tree of each simulation
         tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
         first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
-        branch = task.branch(tree_of, self.rng)
+        branch = task.branch(tree_of, self.rng, expected=cfg.transitions == "expected")
         node = np.zeros(len(sims), dtype=np.int64)
         ordinal = np.zeros(len(sims), dtype=np.int64)
         offset = np.zeros(len(tree_of))
@@ -132,13 +154,10 @@ class GuidedMCTS:
             if branch.done:
                 break
             if level < tree_levels:
-                proposals, mean = self._proposals(branch)
-                proposals = proposals[first]
+                proposals = None if level == 0 else self._proposals(branch)[first]
                 for slot in range(width):
                     rows = np.arange(roots) * width + slot
-                    offer = proposals[rows]
-                    if level == 0 and cfg.include_prior and mean is not None:
-                        offer = np.where(trees.n_children[:, 0] == 0, mean[first][rows], offer)
+                    offer = self._root_offers(trees, rows, prior, centre) if level == 0 else proposals[rows]
                     node[rows] = trees.select(
                         node[rows], offer, cfg.widening_k, cfg.widening_alpha, cfg.exploration, root=level == 0
                     )
@@ -146,8 +165,8 @@ class GuidedMCTS:
                         ordinal[rows] = trees.visits[trees.trees, node[rows]] + trees.pending[trees.trees, node[rows]] - 1
                 path.append(node.copy())
                 actions = np.repeat(trees.action[sims, node], cfg.samples)
-                if level == 0 and mean is not None:
-                    offset = actions - mean
+                if level == 0 and prior is not None:
+                    offset = actions - prior[tree_of]
             else:
                 actions = self._below_root_action(branch)
                 if level < cfg.hold:

@@ -74,6 +74,7 @@ class BatchSim:
         self.tokens[:, head] = encode(self.lataccel[:, head])
         self.t = CONTEXT_LENGTH
         self.rng: np.random.Generator | None = None
+        self.expected = False  # a branch may step on expected values instead of sampled tokens
         self.probs: np.ndarray | None = None  # the last step's token distribution
 
     def __len__(self) -> int:
@@ -99,7 +100,8 @@ class BatchSim:
         """Play ``action`` (ignored in warm-up, where the logged steer is used) and simulate step ``t``.
 
         :param action: one steer per row
-        :param uniforms: one draw in [0, 1) per row for the token sample; default: the row's stream
+        :param uniforms: one draw in [0, 1) per row for the token sample; default: the row's stream (unused by an
+            expected-value branch, whose new lateral acceleration is the expectation of the clipped prediction)
         :return: the new current lateral acceleration of each row
         """
         t, s, d = self.t, self.seg, self.data
@@ -113,15 +115,19 @@ class BatchSim:
         probs = softmax(self.model.logits(states, self.tokens[:, t - CONTEXT_LENGTH : t]) / TEMPERATURE)
         self.probs = probs
 
-        if uniforms is None:
-            uniforms = d.uniforms[s, t] if self.rng is None else self.rng.random(len(s))
-        # np.random.choice(p=probs): a right-sided search of one uniform in the normalised float64 CDF.
-        cdf = np.cumsum(probs.astype(np.float64), axis=1)
-        cdf /= cdf[:, -1:]
-        token = np.count_nonzero(cdf <= uniforms[:, None], axis=1)
-
         current = self.current
-        pred = np.clip(BINS[token], current - MAX_ACC_DELTA, current + MAX_ACC_DELTA)
+        if self.expected:
+            p = probs.astype(np.float64)
+            values = np.clip(BINS, current[:, None] - MAX_ACC_DELTA, current[:, None] + MAX_ACC_DELTA)
+            pred = np.sum(p * values, axis=1) / np.sum(p, axis=1)
+        else:
+            if uniforms is None:
+                uniforms = d.uniforms[s, t] if self.rng is None else self.rng.random(len(s))
+            # np.random.choice(p=probs): a right-sided search of one uniform in the normalised float64 CDF.
+            cdf = np.cumsum(probs.astype(np.float64), axis=1)
+            cdf /= cdf[:, -1:]
+            token = np.count_nonzero(cdf <= uniforms[:, None], axis=1)
+            pred = np.clip(BINS[token], current - MAX_ACC_DELTA, current + MAX_ACC_DELTA)
         new = pred if t >= CONTROL_START_IDX else d.target[s, t]
         self.lataccel[:, t] = new
         self.tokens[:, t] = encode(new)
@@ -171,11 +177,13 @@ class BatchSim:
         total_cost = lataccel_cost * LAT_ACCEL_COST_MULTIPLIER + jerk_cost
         return {"lataccel_cost": lataccel_cost, "jerk_cost": jerk_cost, "total_cost": total_cost}
 
-    def branch(self, rows: np.ndarray, rng: np.random.Generator) -> "BatchSim":
+    def branch(self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False) -> "BatchSim":
         """A new batch holding copies of the chosen rows (repeats allowed) that draws from ``rng``.
 
         The branch shares the read-only segment data; its histories are its own, and it never advances the segments'
         official streams.
+
+        :param expected: step on the expected next lateral acceleration instead of a sampled token (deterministic)
         """
         new = copy.copy(self)
         new.seg = self.seg[rows]
@@ -183,4 +191,5 @@ class BatchSim:
         new.lataccel = self.lataccel[rows]
         new.tokens = self.tokens[rows]
         new.rng = rng
+        new.expected = expected
         return new
