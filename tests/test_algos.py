@@ -139,3 +139,20 @@ def test_same_seed_gives_same_weights_and_costs(name):
     assert costs1 == costs2
     other = get_algo(name)("MlpPolicy", TinyPhysicsVecEnv(2, seed=4), seed=4, **TINY[name]).learn(16)
     assert any((other.policy.state_dict()[k] != w1[k]).any() for k in w1)  # the seed does matter
+
+
+def test_residual_policy_starts_as_the_pid_and_learns_a_correction(env):
+    from sb3_agc.algos.alphago_control.policies import ResidualPolicy
+
+    model = AlphaGoControl("ResidualPolicy", env, seed=0, **TINY["AlphaGoControl"])
+    venv = TinyPhysicsVecEnv(2, seed=5)
+    obs = venv.reset()
+    pid = venv.task.expert_action()
+    actions, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(actions[:, 0], pid, atol=1e-6)
+    model.learn(16)
+    moved, _ = model.predict(obs, deterministic=True)
+    assert not np.allclose(moved[:, 0], pid, atol=1e-6)  # distillation changed the residual
+    assert isinstance(model.policy, ResidualPolicy)
+    with pytest.raises(ValueError, match="no PID"):
+        AlphaZeroControl(ResidualPolicy, env, **SEARCH)

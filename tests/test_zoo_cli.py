@@ -10,7 +10,8 @@ from agc_zoo.main import app
 from typer.testing import CliRunner
 
 from sb3_agc.errors import AGCError
-from sb3_agc.zoo.training import next_run_folder, parse_params, read_config
+from sb3_agc.sim.segments import Segment
+from sb3_agc.zoo.training import next_run_folder, parse_params, read_config, split_segments
 
 runner = CliRunner()
 TINY = {
@@ -146,6 +147,15 @@ def test_config_and_params():
     with pytest.raises(AGCError, match="not key:value"):
         parse_params(["oops"])
     assert read_config("PPO")["n_envs"] == 16
+
+
+def test_all_real_segments_can_be_held_back(segment_files):
+    data = segment_files[0].parent
+    train_on, held_back = split_segments(data, len(segment_files), 3)
+    assert [p.name for p in held_back] == [p.name for p in segment_files]
+    assert len(train_on) == 3 and all(isinstance(s, Segment) for s in train_on)  # synthetic only
+    with pytest.raises(AGCError, match="cannot hold back"):
+        split_segments(data, len(segment_files), 0)
 
 
 def test_plots(trained, tmp_path):

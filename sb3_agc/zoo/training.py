@@ -76,13 +76,13 @@ def split_segments(data: Path | None, eval_segs: int, synthetic: int) -> tuple[l
     """Training segments and held-back evaluation segments.
 
     With real data the first ``eval_segs`` files (sorted, as the official evaluation takes them) are held back and the
-    rest, plus ``synthetic`` built-in segments, are for training. Without data both come from the synthetic generator,
-    with different seeds.
+    rest, plus ``synthetic`` built-in segments, are for training (all of them may be held back when synthetic segments
+    remain to train on). Without data both come from the synthetic generator, with different seeds.
     """
     sources = resolve_segments(data)
     if sources and isinstance(sources[0], Segment):
         return synthetic_segments(synthetic, seed=0), synthetic_segments(eval_segs, seed=1)
-    if len(sources) <= eval_segs:
+    if len(sources) < eval_segs or (len(sources) == eval_segs and synthetic == 0):
         raise AGCError(f"{len(sources)} segments cannot hold back {eval_segs} for evaluation and still train")
     return [*sources[eval_segs:], *synthetic_segments(synthetic)], sources[:eval_segs]
 

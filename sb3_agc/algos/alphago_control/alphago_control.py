@@ -11,6 +11,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import safe_mean
 
 from sb3_agc.algos.alphago_control.collector import ReplayBuffer, search_step
+from sb3_agc.algos.alphago_control.policies import ResidualPolicy
 from sb3_agc.envs.pool import SegmentPool
 from sb3_agc.envs.task import EPISODE_STEPS, ControlTask
 from sb3_agc.errors import AGCError
@@ -34,7 +35,8 @@ class AlphaGoControl(BaseAlgorithm):
     optionally warm-starts the actor by behaviour cloning of the PID, so that a handed-over prior starts near it.
     ``search_kwargs`` passes any further :class:`~sb3_agc.search.SearchConfig` field (horizon, hold, samples, ...).
 
-    :param policy: ``"MlpPolicy"`` or an ActorCriticPolicy class
+    :param policy: ``"MlpPolicy"``, ``"ResidualPolicy"`` (the PID plus a learned, zero-initialised residual; see
+        :mod:`~sb3_agc.algos.alphago_control.policies`) or an ActorCriticPolicy class
     :param env: a ``TinyPhysics-v0`` env or a ``TinyPhysicsVecEnv``; the search reads its model and segments
     :param learning_rate: Adam learning rate
     :param batch_size: minibatch size
@@ -67,7 +69,7 @@ class AlphaGoControl(BaseAlgorithm):
     :param device: torch device
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": ActorCriticPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": ActorCriticPolicy, "ResidualPolicy": ResidualPolicy}
     policy: ActorCriticPolicy
 
     def __init__(
