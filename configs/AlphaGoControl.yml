@@ -10,8 +10,8 @@ TinyPhysics-v0:
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-2)"
   n_envs: 1
   eval_freq: 1600
-  n_workers: 8
-  episode_steps: 200
+  n_workers: 4
+  episode_steps: 400
   learning_rate: 0.001
   batch_size: 256
   n_epochs: 20

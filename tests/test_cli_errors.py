@@ -141,6 +141,17 @@ def test_good_eval_writes_json(tmp_path, reference):
             assert s[key] == pytest.approx(reference["pid"][s["name"]][key], rel=1e-9)
     for key in ("lataccel_cost", "jerk_cost", "total_cost"):
         assert payload["mean"][key] == pytest.approx(sum(s[key] for s in payload["segments"]) / 2)
-    assert set(payload["stats"]) == {"wall_s", "model_calls", "model_rows"}
+    assert set(payload["stats"]) == {"wall_s", "model_calls", "model_rows", "resumed_segments"}
     assert payload["stats"]["wall_s"] > 0
     assert payload["stats"]["model_rows"] == 2 * 480
+
+
+def test_thread_count_from_the_environment(monkeypatch):
+    from sb3_agc.errors import AGCError
+    from sb3_agc.sim.model import PhysicsModel
+
+    monkeypatch.setenv("AGC_THREADS", "1")
+    assert PhysicsModel(MODEL_PATH).session.get_session_options().intra_op_num_threads == 1
+    monkeypatch.setenv("AGC_THREADS", "lots")
+    with pytest.raises(AGCError, match="AGC_THREADS='lots' is not a number"):
+        PhysicsModel(MODEL_PATH)

@@ -115,6 +115,16 @@ def test_warm_start_offers_the_prior_then_the_previous_plan(task):
     assert (first.action != pid).any()  # the search does move off the PID
 
 
+def test_refine_draws_later_waves_around_the_best_child(task):
+    config = preset("guided-mcts", simulations=8, wave=4, horizon=3, refine=True, sigma=0.05)
+    result = GuidedMCTS(config).search(task)
+    first, later = slice(0, 4), slice(4, 8)
+    best = result.actions[np.arange(3), np.argmax(result.q[:, first], axis=1)]
+    assert (np.abs(result.actions[:, later] - best[:, None]) < 5 * config.sigma / 2).all()
+    spread = GuidedMCTS(config.replace(refine=False)).search(task).actions[:, later]
+    assert np.abs(spread - best[:, None]).max() > np.abs(result.actions[:, later] - best[:, None]).max()
+
+
 def test_settings_are_checked():
     with pytest.raises(AGCError, match="unknown search setting"):
         preset("paper", sims=3)

@@ -142,7 +142,7 @@ def test_continue_training_from_a_saved_model(trained, tmp_path):
 
 def test_config_and_params():
     config = read_config("agc")
-    assert config["policy"] == "MlpPolicy" and config["n_timesteps"] > 0
+    assert config["policy"] == "ResidualPolicy" and config["n_timesteps"] > 0
     assert parse_params(["lr:0.1", "name:abc", "kw:dict(a=1)"]) == {"lr": 0.1, "name": "abc", "kw": "dict(a=1)"}
     with pytest.raises(AGCError, match="not key:value"):
         parse_params(["oops"])

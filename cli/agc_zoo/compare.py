@@ -11,6 +11,7 @@ from rich.table import Table
 
 from agc_zoo.evaluate import COSTS, DataOption, ModelOption
 from agc_zoo.output import check_writable, console, progress_bar
+from sb3_agc import ENV_ID
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
@@ -28,8 +29,16 @@ HEADER = [
 
 
 def label_of(entry: str) -> str:
-    """A trained model is named by its algorithm (from its path); anything else by itself."""
-    return (algo_from_path(Path(entry)) or entry) if entry.endswith(".zip") else entry
+    """A trained model is named by its algorithm (from its path), plus its folder when that names a variant
+    (``models/AlphaGoControl/ablation-no-sampling/…`` is "AlphaGoControl (ablation-no-sampling)"); anything else by
+    itself."""
+    if not entry.endswith(".zip"):
+        return entry
+    algo = algo_from_path(Path(entry))
+    if algo is None:
+        return entry
+    folder = Path(entry).parent.name
+    return algo if folder.lower() == algo.lower() or folder.startswith(ENV_ID) else f"{algo} ({folder})"
 
 
 def compare_command(

@@ -46,6 +46,8 @@ class SearchConfig:
     :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous
         search chose, and offer that previous plan as a candidate (after the prior's own action with
         ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
+    :param refine: after the first wave, centre the root's Gaussian draws on its best child so far, with half the
+        sigma (a cross-entropy-style refinement of the root action within one search)
     :param choose: the played action: ``q`` (highest Q), ``visits`` (most visited), ``mean`` (softmax(Q/tau)-weighted),
         or ``fit`` (the peak of a visit-weighted quadratic fit of Q over the root actions, kept within their range)
     :param seed: seed of the search's own generator
@@ -73,6 +75,7 @@ class SearchConfig:
     expected_cost: bool = False
     transitions: str = "sample"
     warm_start: bool = False
+    refine: bool = False
     choose: str = "q"
     seed: int = 0
 

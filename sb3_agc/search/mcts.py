@@ -129,7 +129,12 @@ class GuidedMCTS:
         cfg = self.config
         if prior is None:
             return self.rng.uniform(*STEER_RANGE, size=len(rows))
-        offer = np.clip(centre + cfg.sigma * self.rng.standard_normal(len(rows)), *STEER_RANGE)
+        around, sigma = centre, cfg.sigma
+        if cfg.refine and (trees.visits[:, 0] > 0).all():  # a wave has been backed up: draw around the best child
+            ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
+            best = ids[trees.trees, np.argmax(np.where(visits > 0, q, -np.inf), axis=1)]
+            around, sigma = trees.action[trees.trees, best], sigma / 2
+        offer = np.clip(around + sigma * self.rng.standard_normal(len(rows)), *STEER_RANGE)
         fixed = [prior] if cfg.include_prior else []
         if cfg.warm_start:
             fixed.append(centre)

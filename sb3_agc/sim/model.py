@@ -1,5 +1,6 @@
 """The TinyPhysics ONNX model behind one counted call."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,11 +13,18 @@ class PhysicsModel:
     """An onnxruntime session for ``tinyphysics.onnx`` that counts the calls and rows it evaluates.
 
     :param path: the ``.onnx`` file
-    :param threads: onnxruntime intra-op threads; ``None`` lets onnxruntime choose (one per core)
+    :param threads: onnxruntime intra-op threads; ``None`` reads ``AGC_THREADS``, and without it onnxruntime chooses
+        (one per core). Set it to 1 per process when several runs share a machine: onnxruntime's pool spins while it
+        waits, so oversubscribed cores slow every run down many times over.
     """
 
     def __init__(self, path: str | Path, threads: int | None = None):
         self.path = Path(path)
+        if threads is None and os.environ.get("AGC_THREADS"):
+            try:
+                threads = int(os.environ["AGC_THREADS"])
+            except ValueError:
+                raise AGCError(f"AGC_THREADS={os.environ['AGC_THREADS']!r} is not a number of threads") from None
         if not self.path.is_file():
             raise AGCError(f"{self.path}: no such model file")
         options = ort.SessionOptions()

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The committed zoo benchmark (zoo_results/): every learner trained with `agc-zoo train` on the same simulator budget
+# in model rows, on synthetic segments only, then evaluated with `agc-zoo compare` on the real segments of DATA,
+# none of which any learner trained on.
+#
+#   bash bench/zoo_benchmark.sh DATA [ROWS] [SEED]
+#
+# ROWS (default 1536000) is the budget: PPO and SAC spend one model row per env step; AlphaGoControl's default
+# config spends about 320 rows per searched step (4800 steps); AlphaZeroControl and the ablations get the env
+# steps that spend the same rows. Steps that a run already finished are skipped, so the script can be rerun.
+set -euo pipefail
+data=$(cd "$1" && pwd)
+rows=${2:-1536000}
+seed=${3:-0}
+cd "$(dirname "$0")/.."
+logs=${ZOO_LOGS:-logs/zoo_benchmark}
+out=zoo_results
+held=$(find "$data" -maxdepth 1 -name '*.csv' | wc -l)
+
+train() {  # name algo steps [params...]
+  local name=$1 algo=$2 steps=$3
+  shift 3
+  local dest=$out/models/$name
+  if [ -f "$dest/TinyPhysics-v0.zip" ]; then return; fi
+  local folder=$logs/$name
+  rm -rf "$folder"
+  agc-zoo train "$algo" -n "$steps" --seed "$seed" --data "$data" --eval-segs "$held" --log-folder "$folder" "$@"
+  local run
+  run=$(ls -d "$folder"/*/TinyPhysics-v0_1)
+  mkdir -p "$dest"
+  cp -r "$run/TinyPhysics-v0.zip" "$run/TinyPhysics-v0" "$run/evaluations.npz" "$run/model_rows.npz" "$dest/"
+}
+
+train AlphaGoControl agc 4800
+train PPO ppo "$rows"
+train SAC sac "$rows" -params gradient_steps:1
+train AlphaZeroControl a0c $((rows / 30))
+train AlphaGoControl/ablation-no-sampling agc 4800 -params prior:uniform
+train AlphaGoControl/ablation-no-rollouts agc 4800 -params rollout:random guided_tree:False
+
+models=(AlphaGoControl AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts PPO SAC)
+zips=()
+for m in "${models[@]}"; do zips+=("$out/models/$m/TinyPhysics-v0.zip"); done
+agc-zoo compare pid guided-mcts "${zips[@]}" --data "$data" --out "$out/compare"
+agc-zoo plot curves "${zips[@]/%TinyPhysics-v0.zip/}" --out "$out/curves.png"
+agc-zoo plot trajectories pid guided-mcts "$out/models/AlphaGoControl/TinyPhysics-v0.zip" "$out/models/PPO/TinyPhysics-v0.zip" \
+  --data "$data" --segment 00000.csv --out "$out/trajectories.png"
