@@ -1,5 +1,6 @@
-# rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry: about a quarter of an hour on a
-# 2-core laptop (budgets count real control steps searched; each costs the search's model rows, about 320 here).
+# rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry: 4,800 searched control steps, about
+# 1.5 M model rows (each step costs the search's rows, about 314 here); measured at 40 min on a 2-core machine shared
+# with three other runs, not yet timed alone (the simulator's 3,500-4,000 rows/s put it near 10 min).
 # The search is the measured guided-mcts default (sb3_agc/search/config.py): 16 root actions around the PID's plan,
 # expected-value PID rollouts of 20 steps. The actor is the PID plus a zero-initialised residual, so the untrained
 # policy plays the PID exactly and distillation learns the search's correction.
