@@ -66,7 +66,7 @@ def compare_command(
             record = training_record(Path(entry)) if entry.endswith(".zip") else {}
             stats = [f(np.array([r[c] for r in results])) for c in COSTS for f in (np.mean, np.std)]
             budget = [
-                record.get("total_timesteps", record.get("n_timesteps", "")),
+                next((record[k] for k in ("total_timesteps", "interrupted_at", "n_timesteps") if k in record), ""),
                 record.get("model_rows", ""),
                 record.get("wall_s", ""),
             ]

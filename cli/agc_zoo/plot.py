@@ -8,6 +8,7 @@ import typer
 from agc_zoo.compare import label_of
 from agc_zoo.evaluate import DataOption, ModelOption
 from agc_zoo.output import check_writable, console
+from sb3_agc import ENV_ID
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.model import PhysicsModel
@@ -25,7 +26,7 @@ def curves_command(
 ) -> None:
     """Evaluation cost against env steps and model rows, all runs on one figure."""
     check_writable(out)
-    labels = {f"{label_of(str(run / 'x.zip'))} ({run.name})": run for run in runs}
+    labels = {label_of(str(run / "x.zip")) + (f" ({run.name})" if run.name.startswith(ENV_ID) else ""): run for run in runs}
     console.print(f"wrote {learning_curves(labels, out)}")
 
 

@@ -89,17 +89,21 @@ def train_command(
         "trained_agent": str(trained_agent) if trained_agent else None,
     }
     start = time.perf_counter()
+
+    def budget() -> dict:
+        wall, rows = wall_before + time.perf_counter() - start, rows_before + physics.rows
+        return {"total_timesteps": learner.num_timesteps, "wall_s": wall, "model_rows": rows}
+
     try:
         callbacks = [*run.callbacks, RichProgress(run.n_timesteps)]
         learner.learn(run.n_timesteps, callback=callbacks, reset_num_timesteps=trained_agent is None)
     except KeyboardInterrupt:
-        path = run.save({**args, "interrupted_at": learner.num_timesteps})
+        path = run.save({**args, **budget(), "interrupted_at": learner.num_timesteps})
         err_console.print(f"interrupted: saved {path} after {learner.num_timesteps} steps")
         raise typer.Exit(130) from None
-    wall = wall_before + time.perf_counter() - start
-    rows = rows_before + physics.rows
-    path = run.save({**args, "total_timesteps": learner.num_timesteps, "wall_s": wall, "model_rows": rows})
-    console.print(f"saved {path} ({wall:.0f} s, {rows} model rows in all)")
+    spent = budget()
+    path = run.save({**args, **spent})
+    console.print(f"saved {path} ({spent['wall_s']:.0f} s, {spent['model_rows']} model rows in all)")
     report(learner, physics, eval_segments, name)
 
 

@@ -1,0 +1,12 @@
+algo: PPO
+conf_file: null
+data: null
+eval_segs: 12
+model_rows: 1813760
+n_timesteps: 1505360
+params: []
+seed: 0
+synthetic: 200
+total_timesteps: 1510400
+trained_agent: null
+wall_s: 2193.5385494169986

@@ -1,0 +1,15 @@
+batch_size: 800
+clip_range: 0.2
+ent_coef: 0.0
+eval_freq: 40000
+gae_lambda: 0.95
+gamma: 0.99
+learning_rate: 0.0003
+max_grad_norm: 0.5
+n_envs: 16
+n_epochs: 10
+n_steps: 400
+n_timesteps: 1505360
+policy: MlpPolicy
+policy_kwargs: dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-2)
+vf_coef: 0.5
