@@ -1,14 +1,13 @@
 """Console output and result files shared by the commands."""
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from sb3_agc.errors import AGCError
+from sb3_agc.files import atomic_write
 
 console = Console()
 err_console = Console(stderr=True)
@@ -33,9 +32,10 @@ def check_writable(path: Path) -> None:
 
 def write_json(path: Path, payload: dict) -> None:
     """Write ``payload`` atomically: a reader sees the old file or the whole new one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(payload, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w") as f:
+            json.dump(payload, f, indent=1)
+            f.write("\n")
+
+    atomic_write(path, write)

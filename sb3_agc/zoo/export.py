@@ -9,8 +9,6 @@ only numpy and onnxruntime.
 
 import inspect
 import keyword
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -20,6 +18,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from sb3_agc.controllers.pid import OFFICIAL_GAINS
 from sb3_agc.envs import features
 from sb3_agc.errors import AGCError
+from sb3_agc.files import atomic_write
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
 
 
@@ -38,19 +37,6 @@ class DeterministicPolicy(torch.nn.Module):
         if self.policy.squash_output:
             return self.low + 0.5 * (actions + 1.0) * (self.high - self.low)
         return torch.clamp(actions, self.low, self.high)
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` and move the result into place, so a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def export_onnx(model: BaseAlgorithm, out: Path) -> Path:
@@ -75,7 +61,7 @@ def export_onnx(model: BaseAlgorithm, out: Path) -> Path:
                 dynamo=False,
             )
 
-    _atomic_write(Path(out), write)
+    atomic_write(Path(out), write)
     return Path(out)
 
 
@@ -161,5 +147,5 @@ def export_challenge(model: BaseAlgorithm, folder: Path, name: str, algo: str) -
     def write(tmp: str) -> None:
         Path(tmp).write_text(source)
 
-    _atomic_write(py_path, write)
+    atomic_write(py_path, write)
     return py_path, onnx_path
