@@ -123,18 +123,18 @@ class GuidedMCTS:
             self.previous = result.action - prior
         return result
 
-    def _root_offers(self, trees: Trees, rows: np.ndarray, prior: np.ndarray | None, centre: np.ndarray | None):
+    def _root_offers(self, trees: Trees, prior: np.ndarray | None, centre: np.ndarray | None) -> np.ndarray:
         """The action each root would add if it widens now: the prior's own action first (``include_prior``), then
         the previous plan (``warm_start``), then N(centre, sigma^2) draws (uniform without a prior)."""
         cfg = self.config
         if prior is None:
-            return self.rng.uniform(*STEER_RANGE, size=len(rows))
+            return self.rng.uniform(*STEER_RANGE, size=trees.n)
         around, sigma = centre, cfg.sigma
         if cfg.refine and (trees.visits[:, 0] > 0).all():  # a wave has been backed up: draw around the best child
             ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
             best = ids[trees.trees, np.argmax(np.where(visits > 0, q, -np.inf), axis=1)]
             around, sigma = trees.action[trees.trees, best], sigma / 2
-        offer = np.clip(around + sigma * self.rng.standard_normal(len(rows)), *STEER_RANGE)
+        offer = np.clip(around + sigma * self.rng.standard_normal(trees.n), *STEER_RANGE)
         fixed = [prior] if cfg.include_prior else []
         if cfg.warm_start:
             fixed.append(centre)
@@ -162,7 +162,7 @@ class GuidedMCTS:
                 proposals = None if level == 0 else self._proposals(branch)[first]
                 for slot in range(width):
                     rows = np.arange(roots) * width + slot
-                    offer = self._root_offers(trees, rows, prior, centre) if level == 0 else proposals[rows]
+                    offer = self._root_offers(trees, prior, centre) if level == 0 else proposals[rows]
                     node[rows] = trees.select(
                         node[rows], offer, cfg.widening_k, cfg.widening_alpha, cfg.exploration, root=level == 0
                     )

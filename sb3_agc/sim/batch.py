@@ -43,6 +43,11 @@ class FuturePlan(NamedTuple):
     a_ego: np.ndarray
 
 
+def outcomes(previous: np.ndarray) -> np.ndarray:
+    """Every token's lateral acceleration after the step's clip to ``previous +- MAX_ACC_DELTA``, ``[rows, 1024]``."""
+    return np.clip(BINS, previous[:, None] - MAX_ACC_DELTA, previous[:, None] + MAX_ACC_DELTA)
+
+
 def softmax(x: np.ndarray) -> np.ndarray:
     """The official softmax over the last axis, in the input's dtype."""
     e = np.exp(x - np.max(x, axis=-1, keepdims=True))
@@ -118,8 +123,7 @@ class BatchSim:
         current = self.current
         if self.expected:
             p = probs.astype(np.float64)
-            values = np.clip(BINS, current[:, None] - MAX_ACC_DELTA, current[:, None] + MAX_ACC_DELTA)
-            pred = np.sum(p * values, axis=1) / np.sum(p, axis=1)
+            pred = np.sum(p * outcomes(current), axis=1) / np.sum(p, axis=1)
         else:
             if uniforms is None:
                 uniforms = d.uniforms[s, t] if self.rng is None else self.rng.random(len(s))
@@ -157,7 +161,7 @@ class BatchSim:
         if not CONTROL_START_IDX <= t < COST_END_IDX:
             return np.zeros(len(self))
         previous = self.lataccel[:, t - 1, None]
-        values = np.clip(BINS, previous - MAX_ACC_DELTA, previous + MAX_ACC_DELTA)
+        values = outcomes(previous[:, 0])
         p = self.probs.astype(np.float64)
         p /= p.sum(axis=1, keepdims=True)
         cost = LATACCEL_WEIGHT * np.sum(p * (self.target_at(t)[:, None] - values) ** 2, axis=1)
