@@ -18,10 +18,9 @@ from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory, search_config
+from sb3_agc.zoo.report import COSTS
 from sb3_agc.zoo.results import ResultsLog
 from sb3_agc.zoo.training import parse_params
-
-COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
 
 DataOption = Annotated[
     Path | None, typer.Option("--data", help="Folder of segment CSVs (default: AGC_DATA, the cache, or synthetic).")
