@@ -87,10 +87,10 @@ def main() -> None:
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     out = Path(args.out)
-    head = out.read_text().split(MARKER)[0] if out.exists() else "# Planning\n\n"
     out.parent.mkdir(parents=True, exist_ok=True)
 
     def write() -> None:  # after every row, so an interrupted run keeps what it measured
+        head = out.read_text().split(MARKER)[0] if out.exists() else "# Planning\n\n"  # re-read: edits made meanwhile stay
         out.write_text(head + "\n".join(lines) + "\n")
 
     table = {}

@@ -132,8 +132,8 @@ def test_good_eval_writes_json(tmp_path, reference):
     assert result.returncode == 0, result.stderr
     assert "Traceback" not in result.stdout + result.stderr
     payload = json.loads(out.read_text())
-    assert set(payload) == {"controller", "segments", "mean", "stats"}
-    assert payload["controller"] == "pid"
+    assert set(payload) == {"controller", "data", "segments", "mean", "stats"}
+    assert payload["controller"] == "pid" and payload["data"] == str(DATA_DIR.resolve())
     assert [s["name"] for s in payload["segments"]] == ["00000.csv", "00001.csv"]
     for s in payload["segments"]:
         assert set(s) == {"name", "lataccel_cost", "jerk_cost", "total_cost"}
@@ -144,6 +144,14 @@ def test_good_eval_writes_json(tmp_path, reference):
     assert set(payload["stats"]) == {"wall_s", "model_calls", "model_rows", "resumed_segments"}
     assert payload["stats"]["wall_s"] > 0
     assert payload["stats"]["model_rows"] == 2 * 480
+
+
+def test_compare_refuses_a_json_that_is_not_saved_results(tmp_path):
+    bad = tmp_path / "notes.json"
+    bad.write_text('{"controller": "pid"}')
+    result = run_cli("compare", "pid", str(bad), "--num-segs", "1", "--out", str(tmp_path / "t"), cwd=tmp_path, data=DATA_DIR)
+    assert_one_line_error(result, bad, "not a results file written by agc-zoo eval --json")
+    assert not (tmp_path / "t.csv").exists()
 
 
 def test_thread_count_from_the_environment(monkeypatch):

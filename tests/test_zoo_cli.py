@@ -2,6 +2,7 @@
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -71,7 +72,7 @@ def test_a_second_run_gets_the_next_id(trained):
     assert next_run_folder(trained / "logs", "a0c") == trained / "logs" / "alphazerocontrol" / "TinyPhysics-v0_1"
 
 
-def test_eval_and_compare_trained_models(trained, tmp_path, reference):
+def test_eval_and_compare_trained_models(trained, tmp_path, reference, segment_files):
     agc = trained / "logs" / "alphagocontrol" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip"
     ppo = trained / "logs" / "ppo" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip"
     out = tmp_path / "agc.json"
@@ -87,15 +88,30 @@ def test_eval_and_compare_trained_models(trained, tmp_path, reference):
     assert json.loads(searched.read_text())["search"]["prior"] == "policy"
 
     prefix = tmp_path / "table"
-    args = ["compare", "pid", str(agc), str(ppo), "--num-segs", "2", "--out", str(prefix)]
+    args = ["compare", "pid", str(agc), str(ppo), str(out), "--num-segs", "2", "--out", str(prefix)]
     result = runner.invoke(app, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
     rows = list(csv.DictReader(open(prefix.with_suffix(".csv"))))
-    assert [r["controller"] for r in rows] == ["pid", "AlphaGoControl", "PPO"]
+    assert [r["controller"] for r in rows] == ["pid", "AlphaGoControl", "PPO", "AlphaGoControl"]
+    assert rows[3]["total_cost mean"] == rows[1]["total_cost mean"]  # the eval's saved results, reused
+    assert rows[3]["train env steps"] == ""
     pid_mean = np.mean([reference["pid"][n]["total_cost"] for n in ("00000.csv", "00001.csv")])
     assert float(rows[0]["total_cost mean"]) == pytest.approx(pid_mean, abs=1e-9)
     assert int(rows[1]["train env steps"]) == 16 and int(rows[1]["train model rows"]) > 0
     assert "| pid |" in prefix.with_suffix(".md").read_text()
+
+    # Saved results must cover the compared segments, from the same data; nothing is written otherwise.
+    other, copy = tmp_path / "other", tmp_path / "copy"
+    copy.mkdir()
+    for f in segment_files[:2]:
+        shutil.copy(f, copy)
+    for args, message in [
+        (["--num-segs", "3"], "has no results for 1 of the segments"),
+        (["--num-segs", "2", "--data", str(copy)], "evaluated on"),
+    ]:
+        result = runner.invoke(app, ["compare", "pid", str(out), "--out", str(other), *args])
+        assert isinstance(result.exception, AGCError) and message in str(result.exception), result.output
+        assert not other.with_suffix(".csv").exists()
 
 
 def test_challenge_export_gives_the_same_costs(trained, tmp_path):

@@ -1,6 +1,7 @@
 """``agc-zoo compare``: several controllers and trained models on the same segments, in one table."""
 
 import csv
+import json
 import time
 from pathlib import Path
 from typing import Annotated
@@ -12,7 +13,8 @@ from rich.table import Table
 from agc_zoo.evaluate import COSTS, DataOption, ModelOption
 from agc_zoo.output import check_writable, console, progress_bar
 from sb3_agc import ENV_ID
-from sb3_agc.sim.assets import resolve_model, resolve_segments
+from sb3_agc.errors import AGCError
+from sb3_agc.sim.assets import resolve_model, resolve_segments, segments_source
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
@@ -41,8 +43,27 @@ def label_of(entry: str) -> str:
     return algo if folder.lower() == algo.lower() or folder.startswith(ENV_ID) else f"{algo} ({folder})"
 
 
+def saved_results(path: str, segments: list, source: str) -> tuple[str, list[dict], float]:
+    """An ``agc-zoo eval --json`` file's controller, its results on ``segments`` (in their order) and its wall time;
+    refused unless it was evaluated on the same data and holds every one of the segments."""
+    try:
+        payload = json.loads(Path(path).read_text())
+        controller, by_name = payload["controller"], {r["name"]: r for r in payload["segments"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        raise AGCError(f"{path}: not a results file written by agc-zoo eval --json") from None
+    if payload.get("data") != source:
+        raise AGCError(f"{path}: evaluated on {payload.get('data', 'unrecorded data')}, not on {source}")
+    missing = [s.name for s in segments if s.name not in by_name]
+    if missing:
+        raise AGCError(f"{path}: has no results for {len(missing)} of the segments, {missing[0]} first")
+    return label_of(controller), [by_name[s.name] for s in segments], payload.get("stats", {}).get("wall_s", "")
+
+
 def compare_command(
-    entries: Annotated[list[str], typer.Argument(help="Controllers, search presets and trained .zip models.")],
+    entries: Annotated[
+        list[str],
+        typer.Argument(help="Controllers, search presets, trained .zip models, and agc-zoo eval --json files (reused)."),
+    ],
     data: DataOption = None,
     model: ModelOption = None,
     num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Use the first N segments.")] = None,
@@ -53,24 +74,32 @@ def compare_command(
     md, table_csv = out.with_suffix(".md"), out.with_suffix(".csv")
     for path in (md, table_csv):
         check_writable(path)
-    factories = [make_factory(e) for e in entries]  # bad entries fail before any simulation
-    physics = PhysicsModel(resolve_model(model))
     segments = resolve_segments(data, num_segs)
+    # Bad entries fail before any simulation.
+    saved = {e: saved_results(e, segments, segments_source(segments)) for e in entries if e.endswith(".json")}
+    factories = [None if e in saved else make_factory(e) for e in entries]
+    physics = PhysicsModel(resolve_model(model))
 
     rows = []
     with progress_bar() as progress:
         for entry, factory in zip(entries, factories, strict=True):
-            task = progress.add_task(entry, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
-            start = time.perf_counter()
-            results = evaluate(physics, segments, factory, batch_size, on_step=lambda n, t=task: progress.advance(t, n))
-            record = training_record(Path(entry)) if entry.endswith(".zip") else {}
+            if entry in saved:
+                label, results, wall = saved[entry]
+                budget = ["", "", ""]
+            else:
+                task = progress.add_task(entry, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
+                start = time.perf_counter()
+                results = evaluate(physics, segments, factory, batch_size, on_step=lambda n, t=task: progress.advance(t, n))
+                wall = time.perf_counter() - start
+                record = training_record(Path(entry)) if entry.endswith(".zip") else {}
+                label = label_of(entry)
+                budget = [
+                    next((record[k] for k in ("total_timesteps", "interrupted_at", "n_timesteps") if k in record), ""),
+                    record.get("model_rows", ""),
+                    record.get("wall_s", ""),
+                ]
             stats = [f(np.array([r[c] for r in results])) for c in COSTS for f in (np.mean, np.std)]
-            budget = [
-                next((record[k] for k in ("total_timesteps", "interrupted_at", "n_timesteps") if k in record), ""),
-                record.get("model_rows", ""),
-                record.get("wall_s", ""),
-            ]
-            rows.append([label_of(entry), *stats, *budget, time.perf_counter() - start])
+            rows.append([label, *stats, *budget, wall])
 
     table = Table(title=f"{len(segments)} segments")
     for column in HEADER:

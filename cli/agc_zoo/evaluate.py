@@ -13,7 +13,7 @@ from agc_zoo.output import check_writable, console, progress_bar, write_json
 from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS
-from sb3_agc.sim.assets import resolve_model, resolve_segments
+from sb3_agc.sim.assets import resolve_model, resolve_segments, segments_source
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
@@ -88,7 +88,8 @@ def eval_command(
     table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{wall:.2f}")
     console.print(table)
     if json_out is not None:
-        payload = {"controller": controller, "segments": results, "mean": mean, "stats": stats}
+        payload = {"controller": controller, "data": segments_source(segments), "segments": results, "mean": mean}
+        payload["stats"] = stats
         if config is not None:
             payload["search"] = dataclasses.asdict(config)
         write_json(json_out, payload)
