@@ -115,6 +115,17 @@ def test_warm_start_offers_the_prior_then_the_previous_plan(task):
     assert (first.action != pid).any()  # the search does move off the PID
 
 
+def test_the_default_plays_the_softmax_weighted_mean_of_its_root_actions(task):
+    config = preset("guided-mcts", simulations=8, wave=8, horizon=3)
+    assert config.choose == "mean"
+    result = GuidedMCTS(config).search(task)
+    weights = np.exp((result.q - result.q.max(axis=1, keepdims=True)) / config.temperature)
+    expected = (weights * result.actions).sum(axis=1) / weights.sum(axis=1)
+    np.testing.assert_allclose(result.action, expected, rtol=0, atol=1e-12)
+    best = result.actions[np.arange(3), np.argmax(result.q, axis=1)]
+    assert not np.allclose(result.action, best)  # not the argmax
+
+
 def test_refine_draws_later_waves_around_the_best_child(task):
     config = preset("guided-mcts", simulations=8, wave=4, horizon=3, refine=True, sigma=0.05)
     result = GuidedMCTS(config).search(task)

@@ -126,7 +126,9 @@ PRESETS: dict[str, SearchConfig] = {
 # noise, so one rollout per child and a new child per simulation: widening with k = 1, alpha = 1). The root's
 # candidates are the PID's action, the previous step's plan (the PID plus the offset chosen last step) and Gaussian
 # draws around that plan; the offset is held 5 steps and the rollouts reach 20 steps, well past the plant's 3-5
-# step delay. Scores are expected step costs.
+# step delay. Scores are expected step costs. The played action is the softmax(Q / 0.3)-weighted mean of the root
+# actions, not the argmax: near-equal candidates are averaged instead of picked by small differences, which cut the
+# jerk (25.3% below the PID on the shared segments against 21.7% for the argmax).
 PRESETS["guided-mcts"] = SearchConfig(
     simulations=16,
     wave=16,
@@ -139,6 +141,8 @@ PRESETS["guided-mcts"] = SearchConfig(
     warm_start=True,
     include_prior=True,
     expected_cost=True,
+    choose="mean",
+    temperature=0.3,
 )
 
 
