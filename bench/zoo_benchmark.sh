@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The committed zoo benchmark (zoo_results/): every learner trained with `agc-zoo train` on the same simulator budget
 # in model rows, on synthetic segments only, then evaluated with `agc-zoo compare` on the real segments of DATA,
-# none of which any learner trained on.
+# none of which any learner trained on. The planner's row is evaluated once, into guided-mcts.json, which compare reuses.
 #
 #   bash bench/zoo_benchmark.sh DATA [ROWS] [SEED]
 #
@@ -38,10 +38,12 @@ train AlphaZeroControl a0c $((rows / 30))
 train AlphaGoControl/ablation-no-sampling agc 4800 -params prior:uniform
 train AlphaGoControl/ablation-no-rollouts agc 4800 -params rollout:random guided_tree:False
 
+[ -f "$out/guided-mcts.json" ] || agc-zoo eval guided-mcts --data "$data" --json "$out/guided-mcts.json"
+
 models=(AlphaGoControl AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts PPO SAC)
 zips=()
 for m in "${models[@]}"; do zips+=("$out/models/$m/TinyPhysics-v0.zip"); done
-agc-zoo compare pid guided-mcts "${zips[@]}" --data "$data" --out "$out/compare"
+agc-zoo compare pid "$out/guided-mcts.json" "${zips[@]}" --data "$data" --out "$out/compare"
 agc-zoo plot curves "${zips[@]/%TinyPhysics-v0.zip/}" --out "$out/curves.png"
 agc-zoo plot trajectories pid guided-mcts "$out/models/AlphaGoControl/TinyPhysics-v0.zip" "$out/models/PPO/TinyPhysics-v0.zip" \
   --data "$data" --segment 00000.csv --out "$out/trajectories.png"
