@@ -35,6 +35,8 @@ SWEEP = {
     "hold": [1],
     "warm_start": [False],
     "transitions": ["sample"],
+    "choose": ["q"],
+    "temperature": [0.1, 1.0],
 }
 
 
