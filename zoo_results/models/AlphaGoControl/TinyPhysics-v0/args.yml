@@ -9,4 +9,4 @@ seed: 0
 synthetic: 200
 total_timesteps: 4800
 trained_agent: null
-wall_s: 2422.153302918001
+wall_s: 538.148799112998

@@ -1,0 +1,12 @@
+algo: AlphaZeroControl
+conf_file: null
+data: /work/shared/data/segments
+eval_segs: 12
+model_rows: 1628880
+n_timesteps: 51200
+params: []
+seed: 0
+synthetic: 200
+total_timesteps: 51200
+trained_agent: null
+wall_s: 1846.8030293849988
