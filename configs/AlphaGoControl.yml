@@ -1,9 +1,12 @@
 # rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry: 4,800 searched control steps, about
-# 1.5 M model rows (each step costs the search's rows, about 314 here); measured at 40 min on a 2-core machine shared
-# with three other runs, not yet timed alone (the simulator's 3,500-4,000 rows/s put it near 10 min).
-# The search is the measured guided-mcts default (sb3_agc/search/config.py): 16 root actions around the PID's plan,
-# expected-value PID rollouts of 20 steps. The actor is the PID plus a zero-initialised residual, so the untrained
-# policy plays the PID exactly and distillation learns the search's correction.
+# 1.5 M model rows (each step costs the search's rows, about 314 here); 9 min 12 s in all on a 2-core machine to
+# itself (538 s of training, then the held-back evaluation).
+# The search is the measured guided-mcts setting (sb3_agc/search/config.py) with the argmax choice: 16 root actions
+# around the PID's plan, expected-value PID rollouts of 20 steps. The planner's newer mean-of-root-actions choice
+# (choose='mean', temperature 0.3) was tried as the collector and distilled worse (62.58 against 60.17 on the 12
+# held-back segments), so the collector keeps the argmax and tau 0.1.
+# The actor is the PID plus a zero-initialised residual, so the untrained policy plays the PID exactly and
+# distillation learns the search's correction.
 # configs/AlphaGoControl-paper.yml holds Table 3's full budget.
 TinyPhysics-v0:
   n_timesteps: 4800

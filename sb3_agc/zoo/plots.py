@@ -32,7 +32,7 @@ def learning_curves(runs: dict[str, Path], out: Path) -> Path:
     :param runs: label -> run folder holding ``evaluations.npz`` (and ``model_rows.npz`` for the second panel)
     """
     plt = pyplot()
-    fig, (by_steps, by_rows) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (by_steps, by_rows) = plt.subplots(1, 2, figsize=(12, 4.5))
     for label, folder in runs.items():
         evaluations = Path(folder) / "evaluations.npz"
         if not evaluations.is_file():
@@ -50,8 +50,10 @@ def learning_curves(runs: dict[str, Path], out: Path) -> Path:
         axis.set_ylabel("evaluation total cost")
         axis.set_yscale("log")
         axis.grid(alpha=0.3)
-        axis.legend()
-    fig.tight_layout()
+    by_steps.set_xscale("log")  # searched steps (thousands) and model-free steps (millions) on one axis
+    handles, labels = by_steps.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     save_figure(fig, out)
     return out
 
