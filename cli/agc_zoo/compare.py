@@ -43,8 +43,8 @@ def label_of(entry: str) -> str:
     return algo if folder.lower() == algo.lower() or folder.startswith(ENV_ID) else f"{algo} ({folder})"
 
 
-def saved_results(path: str, segments: list, source: str) -> tuple[str, list[dict], float]:
-    """An ``agc-zoo eval --json`` file's controller, its results on ``segments`` (in their order) and its wall time;
+def saved_results(path: str, segments: list, source: str) -> tuple[str, list[dict], float | str]:
+    """An ``agc-zoo eval --json`` file's label, its results on ``segments`` (in their order) and its wall time (or "");
     refused unless it was evaluated on the same data and holds every one of the segments."""
     try:
         payload = json.loads(Path(path).read_text())

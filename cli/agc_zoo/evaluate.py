@@ -88,8 +88,13 @@ def eval_command(
     table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{wall:.2f}")
     console.print(table)
     if json_out is not None:
-        payload = {"controller": controller, "data": segments_source(segments), "segments": results, "mean": mean}
-        payload["stats"] = stats
+        payload = {
+            "controller": controller,
+            "data": segments_source(segments),
+            "segments": results,
+            "mean": mean,
+            "stats": stats,
+        }
         if config is not None:
             payload["search"] = dataclasses.asdict(config)
         write_json(json_out, payload)
