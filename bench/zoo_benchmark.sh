@@ -5,12 +5,13 @@
 #
 #   bash bench/zoo_benchmark.sh DATA [ROWS] [SEED]
 #
-# ROWS (default 1536000) is the budget: PPO and SAC spend one model row per env step; AlphaGoControl's default
-# config spends about 320 rows per searched step (4800 steps); AlphaZeroControl and the ablations get the env
-# steps that spend the same rows. Steps that a run already finished are skipped, so the script can be rerun.
+# ROWS (default 1505360, what AlphaGoControl's default config spends: 4800 searched steps at about 314 rows each) is
+# the budget: PPO and SAC get ROWS env steps (about one model row each); the ablations are AlphaGoControl's config
+# with one setting changed, so they spend the same rows; AlphaZeroControl gets A0C_STEPS env steps (default 51200,
+# measured at 1,628,880 rows). Steps that a run already finished are skipped, so the script can be rerun.
 set -euo pipefail
 data=$(cd "$1" && pwd)
-rows=${2:-1536000}
+rows=${2:-1505360}
 seed=${3:-0}
 cd "$(dirname "$0")/.."
 logs=${ZOO_LOGS:-logs/zoo_benchmark}
@@ -33,8 +34,8 @@ train() {  # name algo steps [params...]
 
 train AlphaGoControl agc 4800
 train PPO ppo "$rows"
-train SAC sac "$rows" -params gradient_steps:1
-train AlphaZeroControl a0c $((rows / 30))
+train SAC sac "$rows" -params gradient_steps:1 train_freq:4
+train AlphaZeroControl a0c "${A0C_STEPS:-51200}"
 train AlphaGoControl/ablation-no-sampling agc 4800 -params prior:uniform
 train AlphaGoControl/ablation-no-rollouts agc 4800 -params rollout:random guided_tree:False
 

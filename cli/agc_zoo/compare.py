@@ -76,7 +76,8 @@ def compare_command(
         check_writable(path)
     segments = resolve_segments(data, num_segs)
     # Bad entries fail before any simulation.
-    saved = {e: saved_results(e, segments, segments_source(segments)) for e in entries if e.endswith(".json")}
+    source = segments_source(segments)
+    saved = {e: saved_results(e, segments, source) for e in entries if e.endswith(".json")}
     factories = [None if e in saved else make_factory(e) for e in entries]
     physics = PhysicsModel(resolve_model(model))
 
