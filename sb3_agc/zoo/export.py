@@ -44,7 +44,7 @@ def export_onnx(model: BaseAlgorithm, out: Path) -> Path:
     try:
         import onnx  # noqa: F401  (torch's exporter serialises with it)
     except ImportError:
-        raise AGCError("ONNX export needs the onnx package: pip install 'sb3-agc[export]'") from None
+        raise AGCError("ONNX export needs the onnx package: pip install onnx") from None
     module = DeterministicPolicy(model).eval()
     example = torch.zeros((1, *model.observation_space.shape), dtype=torch.float32)
 
