@@ -9,6 +9,8 @@ PRIORS = ("pid", "uniform", "policy")
 ROLLOUTS = ("pid", "random", "policy", "value")
 CHOICES = ("q", "visits", "mean", "fit")
 TRANSITIONS = ("sample", "expected")
+BACKENDS = ("onnx", "torch")
+DEVICES = ("auto", "cpu", "cuda")
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,9 @@ class SearchConfig:
         sigma (a cross-entropy-style refinement of the root action within one search)
     :param choose: the played action: ``q`` (highest Q), ``visits`` (most visited), ``mean`` (softmax(Q/tau)-weighted),
         or ``fit`` (the peak of a visit-weighted quadratic fit of Q over the root actions, kept within their range)
+    :param backend: the model the search's branches step with: ``onnx`` (the scoring model's onnxruntime session) or
+        ``torch`` (the differentiable twin, :class:`~sb3_agc.sim.twin.TorchPhysicsModel`); rows are counted alike
+    :param device: where the ``torch`` backend runs: ``auto`` (CUDA when torch sees a GPU), ``cpu`` or ``cuda``
     :param seed: seed of the search's own generator
     """
 
@@ -77,6 +82,8 @@ class SearchConfig:
     warm_start: bool = False
     refine: bool = False
     choose: str = "q"
+    backend: str = "onnx"
+    device: str = "auto"
     seed: int = 0
 
     def __post_init__(self):
@@ -89,6 +96,8 @@ class SearchConfig:
             (self.rollout in ROLLOUTS, f"rollout must be one of {', '.join(ROLLOUTS)}"),
             (self.choose in CHOICES, f"choose must be one of {', '.join(CHOICES)}"),
             (self.transitions in TRANSITIONS, f"transitions must be one of {', '.join(TRANSITIONS)}"),
+            (self.backend in BACKENDS, f"backend must be one of {', '.join(BACKENDS)}"),
+            (self.device in DEVICES, f"device must be one of {', '.join(DEVICES)}"),
             (self.sigma >= 0, "sigma must be at least 0"),
             (self.widening_k > 0 and 0 <= self.widening_alpha <= 1, "widening needs k > 0 and 0 <= alpha <= 1"),
             (0 < self.gamma <= 1, "gamma must be in (0, 1]"),

@@ -15,6 +15,7 @@ from sb3_agc.errors import AGCError
 from sb3_agc.search.config import SearchConfig
 from sb3_agc.search.tree import Trees
 from sb3_agc.sim.constants import STEER_RANGE
+from sb3_agc.sim.twin import twin_of
 
 PolicyFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> mean actions [rows]
 ValueFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> values [rows], in return units
@@ -111,7 +112,7 @@ class GuidedMCTS:
             eta = self.rng.dirichlet(np.full(cfg.max_children, cfg.dirichlet_alpha), size=roots)
             trees.weight = (1 - cfg.dirichlet_fraction) + cfg.dirichlet_fraction * cfg.max_children * eta
         noise = self.rng.random((roots, cfg.simulations * cfg.samples, levels)) if cfg.common_noise else None
-        rows_before = task.sim.model.rows
+        rows_before = task.sim.model.rows  # a twin's rows count into the task's model too
         prior = None if cfg.prior == "uniform" else np.clip(self._policy_action(cfg.prior, task), *STEER_RANGE)
         if cfg.warm_start and (self.previous is None or len(self.previous) != roots):
             self.previous = np.zeros(roots)
@@ -150,7 +151,8 @@ class GuidedMCTS:
         sims = np.repeat(np.arange(roots), width)  # the tree of each simulation
         tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
         first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
-        branch = task.branch(tree_of, self.rng, expected=cfg.transitions == "expected")
+        model = twin_of(task.sim.model, cfg.device) if cfg.backend == "torch" else None
+        branch = task.branch(tree_of, self.rng, cfg.transitions == "expected", model)
         node = np.zeros(len(sims), dtype=np.int64)
         ordinal = np.zeros(len(sims), dtype=np.int64)
         offset = np.zeros(len(tree_of))

@@ -181,15 +181,18 @@ class BatchSim:
         total_cost = lataccel_cost * LAT_ACCEL_COST_MULTIPLIER + jerk_cost
         return {"lataccel_cost": lataccel_cost, "jerk_cost": jerk_cost, "total_cost": total_cost}
 
-    def branch(self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False) -> "BatchSim":
+    def branch(self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False, model=None) -> "BatchSim":
         """A new batch holding copies of the chosen rows (repeats allowed) that draws from ``rng``.
 
         The branch shares the read-only segment data; its histories are its own, and it never advances the segments'
         official streams.
 
         :param expected: step on the expected next lateral acceleration instead of a sampled token (deterministic)
+        :param model: the model the branch steps with (default: this batch's); anything with
+            :meth:`PhysicsModel.logits`, such as the torch twin's :class:`~sb3_agc.sim.twin.TorchPhysicsModel`
         """
         new = copy.copy(self)
+        new.model = self.model if model is None else model
         new.seg = self.seg[rows]
         new.action = self.action[rows]
         new.lataccel = self.lataccel[rows]
