@@ -1,21 +1,29 @@
 """sb3-agc: AlphaGo-style, expert-guided tree search for continuous control, as a Stable-Baselines3 plugin.
 
-Importing the package registers ``TinyPhysics-v0`` with gymnasium; the heavier modules load on first use.
+``from sb3_agc import AlphaGoControl, AlphaZeroControl, ResidualPolicy, TinyPhysicsVecEnv``, as sb3-contrib has its
+algorithms. Importing the package registers ``TinyPhysics-v0`` with gymnasium; the heavier modules load on first use.
 """
 
-import importlib
-
-import gymnasium as gym
+from sb3_agc.envs import ENV_ID
+from sb3_agc.lazy import lazy_attributes
 
 __version__ = "0.1.0"
-ENV_ID = "TinyPhysics-v0"
-__all__ = ["ENV_ID", "TinyPhysicsEnv", "TinyPhysicsVecEnv", "__version__"]
-
-if ENV_ID not in gym.registry:
-    gym.register(ENV_ID, entry_point="sb3_agc.envs.env:TinyPhysicsEnv")
-
-
-def __getattr__(name: str):
-    if name in ("TinyPhysicsEnv", "TinyPhysicsVecEnv"):
-        return getattr(importlib.import_module("sb3_agc.envs"), name)
-    raise AttributeError(f"module 'sb3_agc' has no attribute {name!r}")
+__all__ = [
+    "ENV_ID",
+    "AlphaGoControl",
+    "AlphaZeroControl",
+    "ResidualPolicy",
+    "TinyPhysicsEnv",
+    "TinyPhysicsVecEnv",
+    "__version__",
+]
+__getattr__ = lazy_attributes(
+    __name__,
+    {
+        "AlphaGoControl": "sb3_agc.algos",
+        "AlphaZeroControl": "sb3_agc.algos",
+        "ResidualPolicy": "sb3_agc.algos",
+        "TinyPhysicsEnv": "sb3_agc.envs",
+        "TinyPhysicsVecEnv": "sb3_agc.envs",
+    },
+)

@@ -49,7 +49,10 @@ def train_command(
     n_timesteps: Annotated[int | None, typer.Option("-n", "--n-timesteps", min=1, help="Env steps (default: config).")] = None,
     seed: Annotated[int, typer.Option(help="Seed of the run.")] = 0,
     log_folder: Annotated[Path, typer.Option("--log-folder", "-f", help="Root of the run folders.")] = Path("logs"),
-    conf_file: Annotated[Path | None, typer.Option("--conf-file", "-conf", help="Config file (rl-zoo3 format).")] = None,
+    conf_file: Annotated[
+        Path | None,
+        typer.Option("--conf-file", "-conf", "-c", help="Config file (rl-zoo3 format), or a shipped one's name."),
+    ] = None,
     data: DataOption = None,
     model: ModelOption = None,
     eval_segs: Annotated[int, typer.Option(min=1, help="Held-back segments for evaluation.")] = 4,

@@ -7,8 +7,8 @@ import numpy as np
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-from sb3_agc import ENV_ID
 from sb3_agc.controllers import controller_factory
+from sb3_agc.envs import ENV_ID
 from sb3_agc.envs.controller import PolicyController
 from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS, Planner, SearchConfig, preset

@@ -1,6 +1,7 @@
 """Training runs in rl-zoo3's layout: configs, the train/held-back split, environments, callbacks and saving."""
 
 import ast
+import importlib.resources
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,8 +14,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.vec_env import VecMonitor
 
-from sb3_agc import ENV_ID
-from sb3_agc.envs import TinyPhysicsVecEnv
+from sb3_agc.envs import ENV_ID, TinyPhysicsVecEnv
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_segments
 from sb3_agc.sim.model import PhysicsModel
@@ -22,16 +22,30 @@ from sb3_agc.sim.segments import Segment
 from sb3_agc.sim.synthetic import synthetic_segments
 from sb3_agc.zoo.registry import canonical, get_algo
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
-# Keys of a config entry that describe the run rather than the algorithm.
-RUN_KEYS = ("n_timesteps", "policy", "n_envs", "eval_freq", "eval_episodes")
+# The configs shipped in the package (the checkout's top-level configs/ links to them).
+CONFIGS = importlib.resources.files("sb3_agc") / "configs"
+# Keys of a config entry that describe the run rather than the algorithm: rl-zoo3's, then agc-zoo's evaluation keys,
+# which rl-zoo3 takes as its --eval-freq and --eval-episodes flags instead.
+EVAL_KEYS = ("eval_freq", "eval_episodes")
+RUN_KEYS = ("n_timesteps", "policy", "n_envs", *EVAL_KEYS)
+
+
+def shipped_configs() -> list[str]:
+    """The names of the configs shipped in the package (``AlphaGoControl``, ``AlphaGoControl-paper``, ...)."""
+    return sorted(f.name.removesuffix(".yml") for f in CONFIGS.iterdir() if f.name.endswith(".yml"))
 
 
 def read_config(algo: str, conf_file: Path | None = None) -> dict[str, Any]:
-    """The ``TinyPhysics-v0`` entry of ``conf_file`` or of ``configs/<Algo>.yml``."""
-    path = conf_file or CONFIG_DIR / f"{canonical(algo)}.yml"
-    if not path.is_file():
-        raise AGCError(f"{path}: no such config file")
+    """The ``TinyPhysics-v0`` entry of ``conf_file`` (a YAML file, or the name of a shipped config such as
+    ``AlphaGoControl-paper``), by default of the shipped ``<Algo>.yml``."""
+    if conf_file is None:
+        path = CONFIGS / f"{canonical(algo)}.yml"
+    elif Path(conf_file).is_file():
+        path = Path(conf_file)
+    elif str(conf_file) in shipped_configs():
+        path = CONFIGS / f"{conf_file}.yml"
+    else:
+        raise AGCError(f"{conf_file}: no such config file, nor a shipped config ({', '.join(shipped_configs())})")
     try:
         configs = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as e:

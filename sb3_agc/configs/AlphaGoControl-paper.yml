@@ -1,5 +1,5 @@
 # The paper's Table 3 budget: 30 iterations of 100 workers x 200 steps (600k searched steps), depth 3, 10 simulations,
-# action variance 0.1, tau 1. Hours on a 2-core machine: `agc-zoo train AlphaGoControl --conf-file configs/AlphaGoControl-paper.yml`.
+# action variance 0.1, tau 1. Hours on a 2-core machine: `agc-zoo train AlphaGoControl -c AlphaGoControl-paper`.
 TinyPhysics-v0:
   n_timesteps: 600000
   policy: MlpPolicy
