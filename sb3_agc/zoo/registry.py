@@ -32,11 +32,12 @@ def get_algo(name: str) -> type[BaseAlgorithm]:
 
 
 def register_rl_zoo3() -> bool:
-    """Add the search learners to rl_zoo3's ALGOS (lower-case keys, as rl_zoo3 uses) when rl_zoo3 is installed."""
+    """Add the algorithms to rl_zoo3's ALGOS under lower-case names and the aliases (``--algo agc``, ``--algo a0c``);
+    False when rl_zoo3 is not installed. ``agc-rl-zoo3`` calls it before running rl-zoo3's scripts."""
     try:
         from rl_zoo3 import ALGOS as ZOO_ALGOS
     except ImportError:
         return False
-    for name, cls in ALGOS.items():
-        ZOO_ALGOS.setdefault(name.lower(), cls)
+    for name in [*ALGOS, *ALIASES]:
+        ZOO_ALGOS.setdefault(name.lower(), get_algo(name))
     return True
