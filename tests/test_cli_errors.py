@@ -1,5 +1,6 @@
 """Bad input through the real ``agc-zoo`` console script: one line on stderr naming the culprit, no traceback."""
 
+import hashlib
 import json
 import os
 import shutil
@@ -133,7 +134,9 @@ def test_good_eval_writes_json(tmp_path, reference):
     assert "Traceback" not in result.stdout + result.stderr
     payload = json.loads(out.read_text())
     assert set(payload) == {"controller", "data", "segments", "mean", "stats"}
-    assert payload["controller"] == "pid" and payload["data"] == str(DATA_DIR.resolve())
+    assert payload["controller"] == "pid"
+    # The data is recorded by what it holds, not where it lies: each segment's name and the sha256 of its bytes.
+    assert payload["data"] == {n: hashlib.sha256((DATA_DIR / n).read_bytes()).hexdigest() for n in ("00000.csv", "00001.csv")}
     assert [s["name"] for s in payload["segments"]] == ["00000.csv", "00001.csv"]
     for s in payload["segments"]:
         assert set(s) == {"name", "lataccel_cost", "jerk_cost", "total_cost"}
@@ -163,3 +166,10 @@ def test_thread_count_from_the_environment(monkeypatch):
     monkeypatch.setenv("AGC_THREADS", "lots")
     with pytest.raises(AGCError, match="AGC_THREADS='lots' is not a number"):
         PhysicsModel(MODEL_PATH)
+
+
+def test_train_reads_its_own_config_file_with_c(tmp_path):
+    conf = tmp_path / "mine.yml"
+    conf.write_text("CartPole-v1:\n  n_timesteps: 7\n")
+    result = run_cli("train", "agc", "-c", str(conf), cwd=tmp_path)
+    assert_one_line_error(result, conf, "has no TinyPhysics-v0 entry")

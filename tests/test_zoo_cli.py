@@ -3,11 +3,13 @@
 import csv
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 from agc_zoo.main import app
+from conftest import ROOT
 from typer.testing import CliRunner
 
 from sb3_agc.errors import AGCError
@@ -100,18 +102,39 @@ def test_eval_and_compare_trained_models(trained, tmp_path, reference, segment_f
     assert int(rows[1]["train env steps"]) == 16 and int(rows[1]["train model rows"]) > 0
     assert "| pid |" in prefix.with_suffix(".md").read_text()
 
-    # Saved results must cover the compared segments, from the same data; nothing is written otherwise.
-    other, copy = tmp_path / "other", tmp_path / "copy"
-    copy.mkdir()
-    for f in segment_files[:2]:
-        shutil.copy(f, copy)
-    for args, message in [
-        (["--num-segs", "3"], "has no results for 1 of the segments"),
-        (["--num-segs", "2", "--data", str(copy)], "evaluated on"),
+    # Saved results travel with their data: the same segments in another folder are the same data.
+    other, copy, changed = tmp_path / "other", tmp_path / "copy", tmp_path / "changed"
+    for folder in (copy, changed):
+        folder.mkdir()
+        for f in segment_files[:2]:
+            shutil.copy(f, folder)
+    result = runner.invoke(app, ["compare", str(out), "--num-segs", "2", "--data", str(copy), "--out", str(other)])
+    assert result.exit_code == 0, result.output
+    assert list(csv.DictReader(open(other.with_suffix(".csv"))))[0]["total_cost mean"] == rows[1]["total_cost mean"]
+    other.with_suffix(".csv").unlink()
+
+    # They must cover the compared segments, with the same content; nothing is written otherwise.
+    second = changed / segment_files[1].name
+    second.write_text(second.read_text().replace("\n0.", "\n1.", 1))
+    old_format = tmp_path / "old.json"
+    old_format.write_text(json.dumps({**json.loads(out.read_text()), "data": str(segment_files[0].parent)}))
+    for entry, args, message in [
+        (out, ["--num-segs", "3"], "has no results for 1 of the segments"),
+        (out, ["--num-segs", "2", "--data", str(changed)], f"other data: 1 of the segments differ, {second.name} first"),
+        (old_format, ["--num-segs", "2"], "does not record the content of its segments"),
     ]:
-        result = runner.invoke(app, ["compare", "pid", str(out), "--out", str(other), *args])
+        result = runner.invoke(app, ["compare", "pid", str(entry), "--out", str(other), *args])
         assert isinstance(result.exception, AGCError) and message in str(result.exception), result.output
         assert not other.with_suffix(".csv").exists()
+
+
+def test_the_committed_planner_results_match_the_shared_data(tmp_path):
+    saved = ROOT / "zoo_results" / "guided-mcts.json"
+    prefix = tmp_path / "table"
+    result = runner.invoke(app, ["compare", str(saved), "--out", str(prefix)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    row = next(csv.DictReader(open(prefix.with_suffix(".csv"))))
+    assert float(row["total_cost mean"]) == pytest.approx(json.loads(saved.read_text())["mean"]["total_cost"], rel=1e-12)
 
 
 def test_challenge_export_gives_the_same_costs(trained, tmp_path):
@@ -156,9 +179,17 @@ def test_continue_training_from_a_saved_model(trained, tmp_path):
     assert sorted(p.name for p in (tmp_path / "ppo").iterdir()) == ["TinyPhysics-v0_1"]  # failed runs leave nothing
 
 
-def test_config_and_params():
+def test_config_and_params(tmp_path, monkeypatch):
     config = read_config("agc")
     assert config["policy"] == "ResidualPolicy" and config["n_timesteps"] > 0
+    monkeypatch.chdir(tmp_path)  # the shipped configs are read from the package, not from the working folder
+    assert read_config("agc") == config
+    assert read_config("agc", Path("AlphaGoControl-paper"))["n_timesteps"] == 600_000  # a shipped config, by name
+    own = tmp_path / "mine.yml"
+    own.write_text("TinyPhysics-v0:\n  n_timesteps: 7\n")
+    assert read_config("agc", own) == {"n_timesteps": 7}
+    with pytest.raises(AGCError, match="nope.yml: no such config file, nor a shipped config .*AlphaGoControl-paper"):
+        read_config("agc", Path("nope.yml"))
     assert parse_params(["lr:0.1", "name:abc", "kw:dict(a=1)"]) == {"lr": 0.1, "name": "abc", "kw": "dict(a=1)"}
     with pytest.raises(AGCError, match="not key:value"):
         parse_params(["oops"])

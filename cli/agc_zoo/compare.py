@@ -14,11 +14,12 @@ from agc_zoo.evaluate import COSTS, DataOption, ModelOption
 from agc_zoo.output import check_writable, console, progress_bar
 from sb3_agc import ENV_ID
 from sb3_agc.errors import AGCError
-from sb3_agc.sim.assets import resolve_model, resolve_segments, segments_source
+from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import algo_from_path, make_factory, training_record
+from sb3_agc.zoo.results import data_identity
 
 HEADER = [
     "controller",
@@ -43,19 +44,23 @@ def label_of(entry: str) -> str:
     return algo if folder.lower() == algo.lower() or folder.startswith(ENV_ID) else f"{algo} ({folder})"
 
 
-def saved_results(path: str, segments: list, source: str) -> tuple[str, list[dict], float | str]:
+def saved_results(path: str, segments: list, identity: dict[str, str]) -> tuple[str, list[dict], float | str]:
     """An ``agc-zoo eval --json`` file's label, its results on ``segments`` (in their order) and its wall time (or "");
-    refused unless it was evaluated on the same data and holds every one of the segments."""
+    refused unless it holds every one of the segments, evaluated on the same content (``identity``, by name)."""
     try:
         payload = json.loads(Path(path).read_text())
         controller, by_name = payload["controller"], {r["name"]: r for r in payload["segments"]}
     except (OSError, ValueError, KeyError, TypeError):
         raise AGCError(f"{path}: not a results file written by agc-zoo eval --json") from None
-    if payload.get("data") != source:
-        raise AGCError(f"{path}: evaluated on {payload.get('data', 'unrecorded data')}, not on {source}")
     missing = [s.name for s in segments if s.name not in by_name]
     if missing:
         raise AGCError(f"{path}: has no results for {len(missing)} of the segments, {missing[0]} first")
+    recorded = payload.get("data")
+    if not isinstance(recorded, dict):
+        raise AGCError(f"{path}: does not record the content of its segments (an older agc-zoo eval); evaluate it again")
+    changed = [name for name, digest in identity.items() if recorded.get(name) != digest]
+    if changed:
+        raise AGCError(f"{path}: evaluated on other data: {len(changed)} of the segments differ, {changed[0]} first")
     return label_of(controller), [by_name[s.name] for s in segments], payload.get("stats", {}).get("wall_s", "")
 
 
@@ -76,8 +81,9 @@ def compare_command(
         check_writable(path)
     segments = resolve_segments(data, num_segs)
     # Bad entries fail before any simulation.
-    source = segments_source(segments)
-    saved = {e: saved_results(e, segments, source) for e in entries if e.endswith(".json")}
+    json_entries = [e for e in entries if e.endswith(".json")]
+    identity = data_identity(segments) if json_entries else {}
+    saved = {e: saved_results(e, segments, identity) for e in json_entries}
     factories = [None if e in saved else make_factory(e) for e in entries]
     physics = PhysicsModel(resolve_model(model))
 

@@ -13,13 +13,13 @@ from agc_zoo.output import check_writable, console, progress_bar, write_json
 from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS
-from sb3_agc.sim.assets import resolve_model, resolve_segments, segments_source
+from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory, search_config
 from sb3_agc.zoo.report import COSTS
-from sb3_agc.zoo.results import ResultsLog
+from sb3_agc.zoo.results import ResultsLog, data_identity
 from sb3_agc.zoo.training import parse_params
 
 DataOption = Annotated[
@@ -90,7 +90,7 @@ def eval_command(
     if json_out is not None:
         payload = {
             "controller": controller,
-            "data": segments_source(segments),
+            "data": data_identity(segments),
             "segments": results,
             "mean": mean,
             "stats": stats,

@@ -1,10 +1,31 @@
 """Per-segment results written as they come (JSON lines), so that a killed evaluation can resume where it stopped."""
 
+import dataclasses
+import hashlib
 import json
 import os
 from pathlib import Path
 
+import numpy as np
+
 from sb3_agc.errors import AGCError
+from sb3_agc.sim.segments import Segment
+
+
+def data_identity(segments: list[Path | Segment]) -> dict[str, str]:
+    """What ``segments`` hold, wherever they lie: each one's name and the sha256 of its content (a CSV's bytes, or a
+    synthetic segment's arrays). Results recorded with it can be checked against the same data on any machine."""
+    identity = {}
+    for segment in segments:
+        digest = hashlib.sha256()
+        if isinstance(segment, Segment):
+            for f in dataclasses.fields(Segment):
+                if f.name != "name":
+                    digest.update(np.ascontiguousarray(getattr(segment, f.name), dtype=np.float64).tobytes())
+        else:
+            digest.update(Path(segment).read_bytes())
+        identity[segment.name] = digest.hexdigest()
+    return identity
 
 
 class ResultsLog:
