@@ -99,3 +99,14 @@ def test_evaluation_holds_one_batch_at_a_time(model, segment_files, monkeypatch)
     results = evaluate(model, segment_files[:5], controller_factory("zero"), batch_size=2)
     assert len(results) == 5
     assert max(sizes) == 2 and sorted(set(sizes)) == [1, 2]
+
+
+def test_a_branch_knows_only_what_a_controller_sees(model, segment_files):
+    """The logged warm-up steers are played but never shown: a branch holds the controller's own warm-up outputs."""
+    sim = BatchSim(model, SegmentBatch.stack([read_segment(f) for f in segment_files[:2]]))
+    rollout(sim, controller_factory("zero")(sim), until=110)
+    warmup = slice(20, 100)
+    assert np.abs(sim.action[:, warmup]).max() > 0.01  # the logged steers were played
+    branch = sim.branch(np.array([0, 1, 1]), np.random.default_rng(0))
+    assert np.all(branch.action[:, warmup] == 0.0)  # the zero controller asked for 0
+    np.testing.assert_array_equal(branch.action[:, 100:110], sim.action[[0, 1, 1], 100:110])

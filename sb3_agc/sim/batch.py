@@ -71,6 +71,7 @@ class BatchSim:
         self.seg = np.arange(len(data.names)) if seg is None else np.asarray(seg)
         shape = (len(self.seg), data.target.shape[1])
         self.action = np.zeros(shape)
+        self.requested = np.zeros(shape)  # the controller's outputs, warm-up included (where the logged steer is played)
         self.lataccel = np.zeros(shape)
         self.tokens = np.zeros(shape, dtype=np.int64)
         head = slice(0, CONTEXT_LENGTH)
@@ -110,8 +111,8 @@ class BatchSim:
         :return: the new current lateral acceleration of each row
         """
         t, s, d = self.t, self.seg, self.data
-        played = d.steer[s, t] if t < CONTROL_START_IDX else action
-        self.action[:, t] = np.clip(played, *STEER_RANGE)
+        self.requested[:, t] = np.clip(action, *STEER_RANGE)
+        self.action[:, t] = np.clip(d.steer[s, t], *STEER_RANGE) if t < CONTROL_START_IDX else self.requested[:, t]
 
         window = slice(t - CONTEXT_LENGTH + 1, t + 1)
         states = np.empty((len(s), CONTEXT_LENGTH, 4), dtype=np.float32)
@@ -169,6 +170,14 @@ class BatchSim:
             cost += JERK_WEIGHT * np.sum(p * (values - previous) ** 2, axis=1)
         return cost
 
+    def step_variance(self) -> np.ndarray:
+        """The variance of the last step's clipped prediction under its token distribution, one per row."""
+        values = outcomes(self.lataccel[:, self.t - 2])
+        p = self.probs.astype(np.float64)
+        p /= p.sum(axis=1, keepdims=True)
+        mean = np.sum(p * values, axis=1, keepdims=True)
+        return np.sum(p * (values - mean) ** 2, axis=1)
+
     def costs(self) -> dict[str, np.ndarray]:
         """The official costs of each row; needs every step of the cost window simulated."""
         if self.t < COST_END_IDX:
@@ -185,7 +194,8 @@ class BatchSim:
         """A new batch holding copies of the chosen rows (repeats allowed) that draws from ``rng``.
 
         The branch shares the read-only segment data; its histories are its own, and it never advances the segments'
-        official streams.
+        official streams. It is what a controller can know: the logged warm-up steers, which the official interface
+        never shows, are replaced in its action history by the controller's own warm-up outputs (:attr:`requested`).
 
         :param expected: step on the expected next lateral acceleration instead of a sampled token (deterministic)
         :param model: the model the branch steps with (default: this batch's); anything with
@@ -195,6 +205,8 @@ class BatchSim:
         new.model = self.model if model is None else model
         new.seg = self.seg[rows]
         new.action = self.action[rows]
+        new.action[:, :CONTROL_START_IDX] = self.requested[rows, :CONTROL_START_IDX]
+        new.requested = new.action
         new.lataccel = self.lataccel[rows]
         new.tokens = self.tokens[rows]
         new.rng = rng
