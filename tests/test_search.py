@@ -146,3 +146,64 @@ def test_settings_are_checked():
     with pytest.raises(AGCError, match="needs a policy"):
         GuidedMCTS(SearchConfig(prior="policy"))
     assert set(PRESETS) >= {"paper", "guided-mcts", "mcts", "ablation-no-sampling", "ablation-no-rollouts"}
+
+
+def test_plans_warm_start_from_the_played_plan_shifted_by_one_step(task):
+    config = preset("guided-mcts", plan=4, knots=2, simulations=6, wave=6, horizon=3)
+    search = GuidedMCTS(config)
+    first = search.search(task)
+    played = search.previous.copy()
+    np.testing.assert_array_equal(played[:, :-1], (first.target[:, :, None] * search.plans[:, 1:7]).sum(1)[:, 1:])
+    second = search.search(task)
+    np.testing.assert_allclose(second.actions[:, 0], task.expert_action())  # the prior's own plan: all zero offsets
+    assert (search.plans[:, 1] == 0).all()
+    np.testing.assert_allclose(search.plans[:, 2], played)  # then the last played plan, shifted by one step
+    assert (np.abs(np.diff(search.plans[:, 3:7], axis=2)) > 0).all()  # draws are plans, not one held offset
+
+
+def test_recentre_narrows_later_waves_around_the_weighted_mean_plan(task):
+    config = preset("guided-mcts", plan=4, simulations=12, wave=4, horizon=3, sigma=0.1, recentre=True, sigma_decay=0.25)
+    narrow, wide = GuidedMCTS(config), GuidedMCTS(config.replace(recentre=False))
+    narrow.search(task)
+    wide.search(task)
+    last = slice(9, 13)  # the third wave's children
+    assert np.std(narrow.plans[:, last], axis=1).max() < np.std(wide.plans[:, last], axis=1).min()
+
+
+@pytest.mark.parametrize("penalty", ["smooth_cost", "variance_cost"])
+def test_penalties_lower_every_childs_q_in_proportion_to_their_weight(task, penalty):
+    """The same children (the draws do not depend on the penalty), each Q lowered by weight x its own penalty sum."""
+    q = {}
+    for weight in (0.0, 1.0, 2.0):
+        config = preset("guided-mcts", plan=4, simulations=6, wave=6, horizon=5, sigma=0.2, **{penalty: weight})
+        result = GuidedMCTS(config).search(task)
+        q[weight] = result.q
+        assert np.isfinite(result.actions).all()
+    drop = q[0.0] - q[1.0]
+    assert (drop > 0).all()
+    np.testing.assert_allclose(q[0.0] - q[2.0], 2 * drop, rtol=1e-9)
+
+
+def test_a_root_searches_the_same_alone_or_beside_others(model, segment_files):
+    segments = [read_segment(f) for f in segment_files[:3]]
+    config = preset("guided-mcts", plan=3, simulations=6, wave=3, horizon=3, recentre=True)
+    results = []
+    for group in (segments, segments[1:2]):
+        task = ControlTask.start(model, group)
+        results.append(GuidedMCTS(config).search(task))
+    np.testing.assert_array_equal(results[0].actions[1], results[1].actions[0])
+    np.testing.assert_array_equal(results[0].q[1], results[1].q[0])
+
+
+def test_setting_types_are_checked():
+    for bad, message in [
+        ({"simulations": "many"}, "simulations must be an integer"),
+        ({"recentre": "yes"}, "recentre must be true or false"),
+        ({"sigma": "wide"}, "sigma must be a number"),
+        ({"depth": True}, "depth must be an integer"),
+    ]:
+        with pytest.raises(AGCError, match=message):
+            preset("guided-mcts", **bad)
+    assert preset("guided-mcts", sigma=1).sigma == 1.0 and isinstance(preset("guided-mcts", sigma=1).sigma, float)
+    with pytest.raises(AGCError, match="plans need"):
+        preset("mcts", plan=4)

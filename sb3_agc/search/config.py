@@ -10,6 +10,7 @@ ROLLOUTS = ("pid", "random", "policy", "value")
 CHOICES = ("q", "visits", "mean", "fit")
 TRANSITIONS = ("sample", "expected")
 BACKENDS = ("onnx", "torch")
+TYPES = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}
 DEVICES = ("auto", "cpu", "cuda")
 
 
@@ -50,6 +51,18 @@ class SearchConfig:
         ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
     :param refine: after the first wave, centre the root's Gaussian draws on its best child so far, with half the
         sigma (a cross-entropy-style refinement of the root action within one search)
+    :param plan: a root child is a plan: offsets from the prior's closed-loop action for this many steps (the prior's
+        plan plus a smooth perturbation, see ``knots``), the last offset held to the rollout's end, kept and shifted by
+        one step to warm-start the next control step (``warm_start``); 0 keeps the paper's form, one offset held
+        ``hold`` steps and then the prior alone
+    :param knots: a plan's Gaussian perturbation is drawn at this many evenly spaced steps and linearly interpolated
+        between them (1: one offset for the whole plan)
+    :param recentre: after each wave, the next wave's plans are drawn around the softmax(Q / tau)-weighted mean plan
+        of the root's children so far, with sigma times ``sigma_decay`` (MPPI-style refinement inside one control step)
+    :param sigma_decay: the factor on sigma per wave with ``recentre``
+    :param smooth_cost: a penalty, in cost units, on each simulated step's squared steer change
+    :param variance_cost: a penalty, in cost units, on the variance of each simulated step's predicted lateral
+        acceleration under the token distribution
     :param choose: the played action: ``q`` (highest Q), ``visits`` (most visited), ``mean`` (softmax(Q/tau)-weighted),
         or ``fit`` (the peak of a visit-weighted quadratic fit of Q over the root actions, kept within their range)
     :param backend: the model the search's branches step with: ``onnx`` (the scoring model's onnxruntime session) or
@@ -81,12 +94,24 @@ class SearchConfig:
     transitions: str = "sample"
     warm_start: bool = False
     refine: bool = False
+    plan: int = 0
+    knots: int = 3
+    recentre: bool = False
+    sigma_decay: float = 0.5
+    smooth_cost: float = 0.0
+    variance_cost: float = 0.0
     choose: str = "q"
     backend: str = "onnx"
     device: str = "auto"
     seed: int = 0
 
     def __post_init__(self):
+        for field in dataclasses.fields(self):  # settings arrive from the command line and configs: check their types
+            value, kind = getattr(self, field.name), field.type
+            if kind is float and isinstance(value, int) and not isinstance(value, bool):
+                object.__setattr__(self, field.name, float(value))
+            elif not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+                raise AGCError(f"bad search setting: {field.name} must be {TYPES[kind]}, not {value!r}")
         checks = [
             (self.simulations >= 1, "simulations must be at least 1"),
             (self.depth >= 1, "depth must be at least 1"),
@@ -104,6 +129,10 @@ class SearchConfig:
             (self.temperature > 0, "temperature must be positive"),
             (self.wave >= 1, "wave must be at least 1"),
             (self.samples >= 1, "samples must be at least 1"),
+            (self.plan >= 0 and self.knots >= 1, "plan must be at least 0 and knots at least 1"),
+            (self.plan == 0 or (self.guided_tree and self.prior != "uniform"), "plans need guided_tree and a prior"),
+            (0 < self.sigma_decay <= 1, "sigma_decay must be in (0, 1]"),
+            (self.smooth_cost >= 0 and self.variance_cost >= 0, "smooth_cost and variance_cost must be at least 0"),
         ]
         for ok, message in checks:
             if not ok:

@@ -81,21 +81,30 @@ class GuidedMCTS:
         self.policy = policy
         self.value = value
         self.rng = np.random.default_rng(config.seed)
-        self.previous: np.ndarray | None = None  # per root, the last chosen offset from the prior (warm_start)
+        self.roots = 1  # the roots of the search in progress
+        self.previous: np.ndarray | None = None  # per root, the last played plan shifted by a step (warm_start)
+        self.plans = np.zeros((0, 0, 1))  # per root and node, the offsets from the prior that the node plays
+
+    def _draw(self, method: str, shape: tuple[int, ...], *args) -> np.ndarray:
+        """Random draws of ``shape`` whose first axis holds the roots' rows in equal, root-major blocks: one block is
+        drawn and every root gets it, so that a root's search does not depend on the other roots it runs beside (the
+        planner scores the same batched as alone, in a challenge controller file)."""
+        block = getattr(self.rng, method)(*args, size=(shape[0] // self.roots, *shape[1:]))
+        return np.tile(block, (self.roots,) + (1,) * (block.ndim - 1))
 
     def _policy_action(self, kind: str, task: ControlTask) -> np.ndarray:
         if kind == "pid":
             return task.expert_action()
         if kind == "policy":
             return np.asarray(self.policy(task.observe()), dtype=np.float64).reshape(len(task))
-        return self.rng.uniform(*STEER_RANGE, size=len(task))
+        return self._draw("uniform", (len(task),), *STEER_RANGE)
 
     def _proposals(self, task: ControlTask) -> np.ndarray:
         """A fresh action proposal for every row below the root: N(prior, sigma^2), or uniform."""
         if self.config.prior == "uniform":
-            return self.rng.uniform(*STEER_RANGE, size=len(task))
+            return self._draw("uniform", (len(task),), *STEER_RANGE)
         mean = self._policy_action(self.config.prior, task)
-        return np.clip(mean + self.config.sigma * self.rng.standard_normal(len(task)), *STEER_RANGE)
+        return np.clip(mean + self.config.sigma * self._draw("standard_normal", (len(task),)), *STEER_RANGE)
 
     def _below_root_action(self, task: ControlTask) -> np.ndarray:
         kind = self.config.rollout if self.config.rollout != "value" else self.config.prior
@@ -104,47 +113,90 @@ class GuidedMCTS:
     def search(self, task: ControlTask) -> SearchResult:
         """Search from each row of ``task`` (left unchanged) and return the root statistics."""
         cfg = self.config
-        roots = len(task)
+        roots = self.roots = len(task)
         tree_levels = 1 if cfg.guided_tree else cfg.depth
         levels = cfg.depth + (0 if cfg.rollout == "value" else cfg.horizon)
         trees = Trees(roots, 1 + cfg.simulations * tree_levels, cfg.max_children)
         if cfg.dirichlet_fraction > 0:
-            eta = self.rng.dirichlet(np.full(cfg.max_children, cfg.dirichlet_alpha), size=roots)
+            eta = self._draw("dirichlet", (roots,), np.full(cfg.max_children, cfg.dirichlet_alpha))
             trees.weight = (1 - cfg.dirichlet_fraction) + cfg.dirichlet_fraction * cfg.max_children * eta
-        noise = self.rng.random((roots, cfg.simulations * cfg.samples, levels)) if cfg.common_noise else None
+        noise = self._draw("random", (roots, cfg.simulations * cfg.samples, levels)) if cfg.common_noise else None
         rows_before = task.sim.model.rows  # a twin's rows count into the task's model too
         prior = None if cfg.prior == "uniform" else np.clip(self._policy_action(cfg.prior, task), *STEER_RANGE)
-        if cfg.warm_start and (self.previous is None or len(self.previous) != roots):
-            self.previous = np.zeros(roots)
-        centre = None if prior is None else np.clip(prior + self.previous, *STEER_RANGE) if cfg.warm_start else prior
+        length = max(cfg.plan, 1)
+        if cfg.warm_start and (self.previous is None or self.previous.shape != (roots, length)):
+            self.previous = np.zeros((roots, length))
+        centre = self.previous if cfg.warm_start else np.zeros((roots, length))
+        self.plans = np.zeros((*trees.action.shape, length))  # each node's offsets from the prior
+        sigma = cfg.sigma
         for start in range(0, cfg.simulations, cfg.wave):
-            self._wave(task, trees, min(cfg.wave, cfg.simulations - start), tree_levels, levels, noise, prior, centre)
+            self._wave(task, trees, min(cfg.wave, cfg.simulations - start), tree_levels, levels, noise, prior, centre, sigma)
+            if cfg.recentre:
+                centre, sigma = self._mean_plan(trees), sigma * cfg.sigma_decay
         result = self._result(trees, task.sim.model.rows - rows_before)
         if cfg.warm_start and prior is not None:
-            self.previous = result.action - prior
+            if cfg.plan:  # the played plan, shifted by one step (its last offset held)
+                played = self._mean_plan(trees) if cfg.choose == "mean" else self.plans[trees.trees, self._best(trees)]
+                self.previous = np.concatenate([played[:, 1:], played[:, -1:]], axis=1)
+            else:
+                self.previous = (result.action - prior)[:, None]
         return result
 
-    def _root_offers(self, trees: Trees, prior: np.ndarray | None, centre: np.ndarray | None) -> np.ndarray:
-        """The action each root would add if it widens now: the prior's own action first (``include_prior``), then
-        the previous plan (``warm_start``), then N(centre, sigma^2) draws (uniform without a prior)."""
+    def _weights(self, trees: Trees) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The root children's ids, visits, Q and softmax(Q / tau) weights (0 where unvisited)."""
+        ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
+        seen = visits > 0
+        logits = np.where(seen, np.nan_to_num(q) / self.config.temperature, -np.inf)
+        weights = np.exp(logits - logits.max(axis=1, keepdims=True))
+        return ids, visits, q, weights / weights.sum(axis=1, keepdims=True)
+
+    def _best(self, trees: Trees) -> np.ndarray:
+        """The node id of each root's highest-Q child."""
+        ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
+        return ids[trees.trees, np.argmax(np.where(visits > 0, q, -np.inf), axis=1)]
+
+    def _mean_plan(self, trees: Trees) -> np.ndarray:
+        """The softmax(Q / tau)-weighted mean of the root children's plans, ``[roots, plan]``."""
+        ids, _, _, weights = self._weights(trees)
+        return np.einsum("rm,rml->rl", weights, self.plans[trees.trees[:, None], np.maximum(ids, 0)])
+
+    def _perturbation(self, n: int) -> np.ndarray:
+        """Standard normal draws at ``knots`` evenly spaced steps of a plan, linearly interpolated, ``[n, plan]``."""
+        cfg = self.config
+        knots = min(cfg.knots, cfg.plan)
+        at = np.linspace(0, cfg.plan - 1, knots) if knots > 1 else np.zeros(1)
+        basis = np.stack([np.interp(np.arange(cfg.plan), at, np.eye(knots)[k]) for k in range(knots)])
+        return self._draw("standard_normal", (n, knots)) @ basis
+
+    def _root_offers(
+        self, trees: Trees, prior: np.ndarray | None, centre: np.ndarray, sigma: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The action and the plan (offsets from the prior, ``[roots, plan]``) each root would add if it widens now:
+        the prior's own action first (``include_prior``), then the previous plan (``warm_start``), then draws around
+        ``centre`` (uniform actions without a prior)."""
         cfg = self.config
         if prior is None:
-            return self.rng.uniform(*STEER_RANGE, size=trees.n)
-        around, sigma = centre, cfg.sigma
-        if cfg.refine and (trees.visits[:, 0] > 0).all():  # a wave has been backed up: draw around the best child
-            ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
-            best = ids[trees.trees, np.argmax(np.where(visits > 0, q, -np.inf), axis=1)]
-            around, sigma = trees.action[trees.trees, best], sigma / 2
-        offer = np.clip(around + sigma * self.rng.standard_normal(trees.n), *STEER_RANGE)
-        fixed = [prior] if cfg.include_prior else []
+            return self._draw("uniform", (trees.n,), *STEER_RANGE), centre
+        count = trees.n_children[:, 0]
+        fixed = [np.zeros_like(centre)] if cfg.include_prior else []
         if cfg.warm_start:
             fixed.append(centre)
-        count = trees.n_children[:, 0]
-        for k, action in reversed(list(enumerate(fixed))):
-            offer = np.where(count == k, action, offer)
-        return offer
+        refine = cfg.refine and (trees.visits[:, 0] > 0).all()  # a wave has been backed up: draw around the best child
+        best = self._best(trees) if refine else None
+        if cfg.plan:
+            around = self.plans[trees.trees, best] if refine else centre
+            plan = around + (sigma / 2 if refine else sigma) * self._perturbation(trees.n)
+            for k, offsets in reversed(list(enumerate(fixed))):
+                plan = np.where((count == k)[:, None], offsets, plan)
+            return np.clip(prior + plan[:, 0], *STEER_RANGE), plan
+        # one held offset: drawn around the clipped centre action, as the paper's form always was
+        around = trees.action[trees.trees, best] if refine else np.clip(prior + centre[:, 0], *STEER_RANGE)
+        offer = np.clip(around + (sigma / 2 if refine else sigma) * self._draw("standard_normal", (trees.n,)), *STEER_RANGE)
+        for k, offsets in reversed(list(enumerate(fixed))):
+            offer = np.where(count == k, np.clip(prior + offsets[:, 0], *STEER_RANGE), offer)
+        return offer, (offer - prior)[:, None]
 
-    def _wave(self, task, trees: Trees, width: int, tree_levels: int, levels: int, noise, prior, centre) -> None:
+    def _wave(self, task, trees: Trees, width: int, tree_levels: int, levels: int, noise, prior, centre, sigma) -> None:
         """``width`` simulations per root, each of ``samples`` rollouts, stepped together level by level."""
         cfg = self.config
         roots = len(task)
@@ -152,10 +204,11 @@ class GuidedMCTS:
         tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
         first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
         model = twin_of(task.sim.model, cfg.device) if cfg.backend == "torch" else None
-        branch = task.branch(tree_of, self.rng, cfg.transitions == "expected", model)
+        branch = task.branch(tree_of, self.rng.spawn(1)[0], cfg.transitions == "expected", model)  # its tokens per row
         node = np.zeros(len(sims), dtype=np.int64)
         ordinal = np.zeros(len(sims), dtype=np.int64)
-        offset = np.zeros(len(tree_of))
+        offsets = np.zeros((len(tree_of), 1))
+        span = levels if cfg.plan else cfg.hold  # a plan's last offset holds to the rollout's end, an offset ``hold`` steps
         path, rewards = [], []
         for level in range(levels):
             if branch.done:
@@ -164,27 +217,37 @@ class GuidedMCTS:
                 proposals = None if level == 0 else self._proposals(branch)[first]
                 for slot in range(width):
                     rows = np.arange(roots) * width + slot
-                    offer = self._root_offers(trees, prior, centre) if level == 0 else proposals[rows]
+                    offer, plan = self._root_offers(trees, prior, centre, sigma) if level == 0 else (proposals[rows], None)
+                    size = trees.size.copy()
                     node[rows] = trees.select(
                         node[rows], offer, cfg.widening_k, cfg.widening_alpha, cfg.exploration, root=level == 0
                     )
                     if level == 0:
+                        grown = np.flatnonzero(trees.size > size)
+                        self.plans[grown, node[rows][grown]] = plan[grown]
                         ordinal[rows] = trees.visits[trees.trees, node[rows]] + trees.pending[trees.trees, node[rows]] - 1
                 path.append(node.copy())
                 actions = np.repeat(trees.action[sims, node], cfg.samples)
                 if level == 0 and prior is not None:
-                    offset = actions - prior[tree_of]
+                    offsets = np.repeat(self.plans[sims, node], cfg.samples, axis=0)
             else:
                 actions = self._below_root_action(branch)
-                if level < cfg.hold:
-                    actions = actions + offset
+                if level < span:
+                    actions = actions + offsets[:, min(level, offsets.shape[1] - 1)]
             if noise is None:
                 uniforms = None
             else:
                 draw = np.minimum(ordinal, cfg.simulations - 1)[:, None] * cfg.samples + np.arange(cfg.samples)
                 uniforms = noise[tree_of, draw.reshape(-1), level]
             reward = branch.step(actions, uniforms)
-            rewards.append(-branch.sim.expected_step_cost(branch.sim.t - 1) if cfg.expected_cost else reward)
+            sim = branch.sim
+            if cfg.expected_cost:
+                reward = -sim.expected_step_cost(sim.t - 1)
+            if cfg.smooth_cost:
+                reward = reward - cfg.smooth_cost * (sim.action[:, sim.t - 1] - sim.action[:, sim.t - 2]) ** 2
+            if cfg.variance_cost:
+                reward = reward - cfg.variance_cost * sim.step_variance()
+            rewards.append(reward)
         ret = np.zeros(len(tree_of))
         if cfg.rollout == "value" and not branch.done:
             ret = np.asarray(self.value(branch.observe()), dtype=np.float64).reshape(len(tree_of))
@@ -197,14 +260,10 @@ class GuidedMCTS:
 
     def _result(self, trees: Trees, model_rows: int) -> SearchResult:
         cfg = self.config
-        roots = np.zeros(trees.n, dtype=np.int64)
-        ids, visits, q = trees.child_stats(roots)
+        ids, visits, q, target = self._weights(trees)
         valid = ids >= 0
         actions = np.where(valid, trees.action[trees.trees[:, None], np.maximum(ids, 0)], np.nan)
         seen = visits > 0
-        logits = np.where(seen, np.nan_to_num(q) / cfg.temperature, -np.inf)
-        weights = np.exp(logits - logits.max(axis=1, keepdims=True))
-        target = weights / weights.sum(axis=1, keepdims=True)
         best_q = np.argmax(np.where(seen, q, -np.inf), axis=1)
         if cfg.choose == "visits":
             order = np.lexsort((np.where(seen, q, -np.inf), visits), axis=1)  # most visits, then higher Q

@@ -56,7 +56,10 @@ def read_config(algo: str, conf_file: Path | None = None) -> dict[str, Any]:
 
 
 def parse_value(text: str) -> Any:
-    """A ``-params`` value: a Python literal where it parses as one, else the string."""
+    """A ``-params`` value: a Python literal where it parses as one (``true``/``false`` as YAML spells them, too),
+    else the string."""
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
     try:
         return ast.literal_eval(text)
     except (ValueError, SyntaxError):
