@@ -219,3 +219,27 @@ def test_plots(trained, tmp_path):
     assert result.exit_code == 0, result.output
     for png in (curves, traj):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_planner_export_searches_inside_update_and_scores_as_the_batched_planner(tmp_path):
+    """The planner as a challenge controller plans from update()'s arguments alone, and gets the batched planner's
+    costs (which are honest: its branches hold the controller's own warm-up outputs, not the logged steers)."""
+    settings = ["plan=3", "simulations=3", "wave=3", "horizon=3", "recentre=true", "smooth_cost=5"]
+    sets = [arg for s in settings for arg in ("--set", s)]
+    folder = tmp_path / "controllers"
+    result = runner.invoke(app, ["export", "guided-mcts", "--format", "challenge", "--out", str(folder), *sets])
+    assert result.exit_code == 0, result.output
+    assert (folder / "tinyphysics.onnx").read_bytes() == Path(__import__("os").environ["AGC_MODEL"]).read_bytes()
+    costs = {}
+    for spec in (str(folder / "guided_mcts.py"), "guided-mcts"):
+        out = tmp_path / f"{len(costs)}.json"
+        args = ["eval", spec, "--num-segs", "2", "--json", str(out)] + (sets if spec == "guided-mcts" else [])
+        result = runner.invoke(app, args, catch_exceptions=False)
+        assert result.exit_code == 0, result.output
+        costs[spec] = [s["total_cost"] for s in json.loads(out.read_text())["segments"]]
+    np.testing.assert_allclose(costs[str(folder / "guided_mcts.py")], costs["guided-mcts"], rtol=1e-9)
+
+    again = runner.invoke(app, ["export", "guided-mcts", "--format", "challenge", "--out", str(folder)])
+    assert again.exit_code != 0 and "already exists" in str(again.exception)
+    onnx = runner.invoke(app, ["export", "guided-mcts", "--out", str(tmp_path / "x.onnx")])
+    assert onnx.exit_code != 0 and "--format challenge" in str(onnx.exception)

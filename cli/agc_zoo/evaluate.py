@@ -14,7 +14,7 @@ from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS
 from sb3_agc.sim.assets import resolve_model, resolve_segments
-from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
+from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory, search_config
@@ -81,11 +81,14 @@ def eval_command(
     results = [finished[s.name] for s in segments]
 
     mean = {k: float(np.mean([r[k] for r in results])) for k in COSTS}
-    stats = {"wall_s": wall, **physics.stats(), "resumed_segments": len(segments) - len(todo)}
+    # the budget beside the figure: model rows per control step and segment (1.2 for a plain controller, whose 480
+    # simulated steps include the warm-up); counted over this run's segments, so a resumed run shows its new part's
+    rows_per_step = physics.rows / max(1, len(todo) * (COST_END_IDX - CONTROL_START_IDX))
+    stats = {"wall_s": wall, **physics.stats(), "rows_per_step": rows_per_step, "resumed_segments": len(segments) - len(todo)}
     table = Table(title=f"{controller} on {len(results)} segments")
-    for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "wall s"):
+    for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "rows/step", "wall s"):
         table.add_column(column, justify="left" if column == "controller" else "right")
-    table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{wall:.2f}")
+    table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{rows_per_step:.0f}", f"{wall:.2f}")
     console.print(table)
     if json_out is not None:
         payload = {

@@ -6,11 +6,14 @@ from typing import Annotated
 
 import typer
 
+from agc_zoo.evaluate import ModelOption
 from agc_zoo.output import console
 from sb3_agc.errors import AGCError
-from sb3_agc.zoo.evaluation import algo_from_path, load_trained
-from sb3_agc.zoo.export import export_challenge, export_onnx
+from sb3_agc.sim.assets import resolve_model
+from sb3_agc.zoo.evaluation import algo_from_path, load_trained, search_config
+from sb3_agc.zoo.export import export_challenge, export_onnx, export_planner
 from sb3_agc.zoo.registry import canonical
+from sb3_agc.zoo.training import parse_params
 
 
 class Format(str, Enum):
@@ -28,25 +31,48 @@ def refuse_overwrite(paths: list[Path], force: bool) -> None:
 
 
 def export_command(
-    model_zip: Annotated[Path, typer.Argument(metavar="MODEL.zip", help="A trained model.")],
+    spec: Annotated[str, typer.Argument(metavar="MODEL.zip|PRESET", help="A trained model, or a search preset.")],
     out: Annotated[Path, typer.Option(help="onnx: the file to write; challenge: the folder to write into.")],
     format: Annotated[Format, typer.Option("--format", help="onnx, or a challenge controller (.py + .onnx).")] = Format.onnx,
     name: Annotated[str | None, typer.Option(help="challenge: the controller's name (default: the algorithm's).")] = None,
     algo: Annotated[str | None, typer.Option(help="The model's algorithm, if its path does not say.")] = None,
+    search: Annotated[bool, typer.Option("--search", help="With a .zip: export the search around the policy.")] = False,
+    setting: Annotated[list[str] | None, typer.Option("--set", help="A search's settings, as key=value.")] = None,
+    model: ModelOption = None,
     force: Annotated[bool, typer.Option(help="Overwrite existing files.")] = False,
 ) -> None:
-    """Write a trained policy's deterministic action for use without torch or this package."""
-    algo_name = canonical(algo) if algo else algo_from_path(model_zip)
-    if format is Format.onnx:
+    """Write a trained policy's deterministic action for use without torch or this package, or a planner (a preset, or
+    a trained policy with --search) as a challenge controller that searches inside update()."""
+    config = search_config(spec, parse_params(setting or [], sep="=", what="search setting"), search)
+    algo_name = canonical(algo) if algo else algo_from_path(Path(spec)) if spec.endswith(".zip") else None
+    if config is not None:
+        if format is not Format.challenge:
+            raise AGCError(f"{spec}: a planner exports as --format challenge only")
+        if out.exists() and not out.is_dir():
+            raise AGCError(f"{out}: is a file; challenge export writes into a folder")
+        trained = spec.endswith(".zip")
+        name = name or (f"{(algo_name or 'policy').lower()}_search" if trained else spec.replace("-", "_"))
+        simulator = resolve_model(model)
+        copy = out / "tinyphysics.onnx"
+        refuse_overwrite([out / f"{name}.py"] + ([out / f"{name}_prior.zip"] if trained else []), force)
+        if copy.is_file() and not force and copy.read_bytes() != Path(simulator).read_bytes():
+            raise AGCError(f"{copy}: already exists and is another model; pass --force to overwrite")
+        policy = None
+        if trained:
+            load_trained(Path(spec), algo_name)  # refuse a file that is not a model before writing anything
+            policy = (canonical(algo_name), Path(spec))
+        title = f"The guided search around {Path(spec).name}" if trained else f"The {spec} planner"
+        written = export_planner(config, simulator, out, name, title, policy)
+    elif format is Format.onnx:
         if out.suffix != ".onnx":
             raise AGCError(f"{out}: the ONNX output should end in .onnx")
         refuse_overwrite([out], force)
-        written = [export_onnx(load_trained(model_zip, algo_name), out)]
+        written = [export_onnx(load_trained(Path(spec), algo_name), out)]
     else:
         if out.exists() and not out.is_dir():
             raise AGCError(f"{out}: is a file; challenge export writes into a folder")
         name = name or (algo_name or "policy").lower()
         refuse_overwrite([out / f"{name}.py", out / f"{name}.onnx"], force)
-        written = list(export_challenge(load_trained(model_zip, algo_name), out, name, algo_name or "SB3"))
+        written = list(export_challenge(load_trained(Path(spec), algo_name), out, name, algo_name or "SB3"))
     for path in written:
         console.print(f"wrote {path}")

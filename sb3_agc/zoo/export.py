@@ -1,14 +1,19 @@
-"""Take a trained policy anywhere: an ONNX file for onnxruntime alone, and a drop-in challenge controller.
+"""Take a trained policy or a planner anywhere: an ONNX file for onnxruntime alone, and drop-in challenge controllers.
 
 The ONNX graph maps observations ``[batch, 304]`` (float32, input ``obs``) to the deterministic action ``[batch, 1]``
 (output ``action``), post-processed as ``model.predict`` does: clipped to the action space, or unscaled from a squashed
-policy's [-1, 1]. The challenge controller is one ``.py`` file beside its ``.onnx``: it builds the observation from the
-official ``update()`` arguments with the env's own feature code (:mod:`sb3_agc.envs.features`, copied in) and needs
-only numpy and onnxruntime.
+policy's [-1, 1]. The policy's challenge controller is one ``.py`` file beside its ``.onnx``: it builds the observation
+from the official ``update()`` arguments with the env's own feature code (:mod:`sb3_agc.envs.features`, copied in) and
+needs only numpy and onnxruntime. A planner's challenge controller runs the guided search inside ``update()``
+(:class:`~sb3_agc.search.online.OnlinePlanner`) with the installed ``sb3_agc``, on the simulator model copied beside it
+(and, for a search around a trained policy, that policy's ``.zip``).
 """
 
+import dataclasses
+import functools
 import inspect
 import keyword
+import shutil
 import warnings
 from pathlib import Path
 
@@ -19,7 +24,10 @@ from sb3_agc.controllers.pid import OFFICIAL_GAINS
 from sb3_agc.envs import features
 from sb3_agc.errors import AGCError
 from sb3_agc.files import atomic_write
+from sb3_agc.search import OnlinePlanner, SearchConfig
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.zoo.evaluation import load_trained, policy_function
 
 
 class DeterministicPolicy(torch.nn.Module):
@@ -126,11 +134,15 @@ def _padded(values, now):
 '''
 
 
+def check_name(name: str) -> None:
+    if not name.isidentifier() or keyword.iskeyword(name):
+        raise AGCError(f"controller name {name!r} must be a Python identifier (the challenge imports it as a module)")
+
+
 def export_challenge(model: BaseAlgorithm, folder: Path, name: str, algo: str) -> tuple[Path, Path]:
     """Write ``folder/<name>.py`` and ``folder/<name>.onnx``: a controller the official challenge loads as
     ``--controller <name>`` when the two files are copied into its ``controllers/`` folder."""
-    if not name.isidentifier() or keyword.iskeyword(name):
-        raise AGCError(f"controller name {name!r} must be a Python identifier (the challenge imports it as a module)")
+    check_name(name)
     folder = Path(folder)
     onnx_path = export_onnx(model, folder / f"{name}.onnx")
     source = inspect.getsource(features)
@@ -149,3 +161,72 @@ def export_challenge(model: BaseAlgorithm, folder: Path, name: str, algo: str) -
 
     atomic_write(py_path, write)
     return py_path, onnx_path
+
+
+PLANNER = '''"""{title}, exported by sb3-agc: the guided search runs inside the official update().
+
+It plans from what update() receives and this controller's own outputs only, on the simulator model
+``{model_name}`` beside this file{policy_note}. It needs the installed sb3_agc package.
+"""
+
+from pathlib import Path
+
+from sb3_agc.zoo.export import online_planner
+
+from . import BaseController
+
+SETTINGS = {settings!r}
+POLICY = {policy!r}  # (algorithm, file beside this one) of the trained prior, or None
+
+
+class Controller(BaseController):
+    def __init__(self):
+        here = Path(__file__).parent
+        self.planner = online_planner(here / {model_name!r}, SETTINGS, POLICY and (POLICY[0], here / POLICY[1]))
+
+    def update(self, target_lataccel, current_lataccel, state, future_plan):
+        return self.planner.update(target_lataccel, current_lataccel, state, future_plan)
+'''
+
+
+@functools.cache
+def _physics(path: Path) -> PhysicsModel:
+    return PhysicsModel(path)
+
+
+@functools.cache
+def _trained(algo: str, path: Path) -> BaseAlgorithm:
+    return load_trained(path, algo)
+
+
+def online_planner(model: Path, settings: dict, policy: tuple[str, Path] | None = None) -> OnlinePlanner:
+    """The planner of an exported controller file: one per segment, sharing the model session (and the trained prior)
+    of the process."""
+    prior = _trained(*policy) if policy else None
+    value = getattr(prior, "policy_value", None)
+    return OnlinePlanner(_physics(Path(model)), SearchConfig(**settings), prior and policy_function(prior), value)
+
+
+def export_planner(
+    config: SearchConfig, model: Path, folder: Path, name: str, title: str, policy: tuple[str, Path] | None = None
+) -> list[Path]:
+    """Write ``folder/<name>.py``, a challenge controller that runs the search ``config`` in ``update()``, with the
+    simulator ``model`` copied beside it as ``tinyphysics.onnx`` (and the trained prior ``policy``, ``(algo, .zip)``)."""
+    check_name(name)
+    folder = Path(folder)
+    copies = [(Path(model), folder / "tinyphysics.onnx")]
+    if policy:
+        copies.append((Path(policy[1]), folder / f"{name}_prior.zip"))
+    for source, target in copies:
+        if source.resolve() != target.resolve():
+            atomic_write(target, lambda tmp, source=source: shutil.copyfile(source, tmp))
+    source = PLANNER.format(
+        title=title,
+        model_name="tinyphysics.onnx",
+        policy_note=f" and around the trained {policy[0]} policy ``{name}_prior.zip``" if policy else "",
+        settings=dataclasses.asdict(config),
+        policy=(policy[0], f"{name}_prior.zip") if policy else None,
+    )
+    py_path = folder / f"{name}.py"
+    atomic_write(py_path, lambda tmp: Path(tmp).write_text(source))
+    return [py_path, *(target for _, target in copies)]
