@@ -131,11 +131,6 @@ def download_data(url: str | None = None, force: bool = False) -> Path:
     return folder
 
 
-def segments_source(segments: list[Path | Segment]) -> str:
-    """Where ``segments`` come from: their folder (absolute), or ``synthetic`` for the built-in set."""
-    return str(segments[0].resolve().parent) if segments and isinstance(segments[0], Path) else "synthetic"
-
-
 def resolve_segments(data: str | Path | None = None, count: int | None = None) -> list[Path | Segment]:
     """The segments to run: a folder's CSVs (sorted), or the built-in synthetic set, announced on stderr."""
     folder = data if data is not None else os.environ.get("AGC_DATA") or None
