@@ -1,5 +1,6 @@
 """``agc-zoo eval``: the official costs of a controller on a folder of segments."""
 
+import contextlib
 import dataclasses
 import time
 from pathlib import Path
@@ -12,6 +13,7 @@ from rich.table import Table
 from agc_zoo.output import check_writable, console, progress_bar, write_json
 from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
+from sb3_agc.files import exclusive
 from sb3_agc.search import PRESETS
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, COST_END_IDX
@@ -64,41 +66,46 @@ def eval_command(
     config = search_config(controller, settings, search)
     physics = PhysicsModel(resolve_model(model))
     segments = resolve_segments(data, num_segs)
-    header = {"controller": controller, "search": dataclasses.asdict(config) if config else None, "settings": settings}
-    log = ResultsLog(jsonl, header, resume) if jsonl is not None else None
-    done = log.done if log is not None else {}
-    todo = [s for s in segments if s.name not in done]
-    if done:
-        console.print(f"resuming {jsonl}: {len(segments) - len(todo)} of {len(segments)} segments already done")
+    outputs = [p.resolve() for p in (json_out, jsonl) if p is not None]
+    with contextlib.ExitStack() as locks:  # two evaluations never write one file at once: the second is refused
+        for path in dict.fromkeys(outputs):
+            locks.enter_context(exclusive(path))
+        header = {"controller": controller, "search": dataclasses.asdict(config) if config else None, "settings": settings}
+        log = ResultsLog(jsonl, header, resume) if jsonl is not None else None
+        done = log.done if log is not None else {}
+        todo = [s for s in segments if s.name not in done]
+        if done:
+            console.print(f"resuming {jsonl}: {len(segments) - len(todo)} of {len(segments)} segments already done")
 
-    start = time.perf_counter()
-    with progress_bar() as progress:
-        task = progress.add_task(f"eval {controller}", total=len(todo) * (COST_END_IDX - CONTEXT_LENGTH))
-        on_batch = (lambda results, sim: log.append(results)) if log is not None else None
-        new = evaluate(physics, todo, factory, batch_size, on_batch, on_step=lambda rows: progress.advance(task, rows))
-    wall = time.perf_counter() - start
-    finished = {**done, **{r["name"]: r for r in new}}
-    results = [finished[s.name] for s in segments]
+        start = time.perf_counter()
+        with progress_bar() as progress:
+            task = progress.add_task(f"eval {controller}", total=len(todo) * (COST_END_IDX - CONTEXT_LENGTH))
+            on_batch = (lambda results, sim: log.append(results)) if log is not None else None
+            new = evaluate(physics, todo, factory, batch_size, on_batch, on_step=lambda rows: progress.advance(task, rows))
+        wall = time.perf_counter() - start
+        finished = {**done, **{r["name"]: r for r in new}}
+        results = [finished[s.name] for s in segments]
 
-    mean = {k: float(np.mean([r[k] for r in results])) for k in COSTS}
-    # the budget beside the figure: model rows per control step and segment (1.2 for a plain controller, whose 480
-    # simulated steps include the warm-up); counted over this run's segments, so a resumed run shows its new part's
-    rows_per_step = physics.rows / max(1, len(todo) * (COST_END_IDX - CONTROL_START_IDX))
-    stats = {"wall_s": wall, **physics.stats(), "rows_per_step": rows_per_step, "resumed_segments": len(segments) - len(todo)}
-    table = Table(title=f"{controller} on {len(results)} segments")
-    for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "rows/step", "wall s"):
-        table.add_column(column, justify="left" if column == "controller" else "right")
-    table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{rows_per_step:.0f}", f"{wall:.2f}")
-    console.print(table)
-    if json_out is not None:
-        payload = {
-            "controller": controller,
-            "data": data_identity(segments),
-            "segments": results,
-            "mean": mean,
-            "stats": stats,
-        }
-        if config is not None:
-            payload["search"] = dataclasses.asdict(config)
-        write_json(json_out, payload)
-        console.print(f"wrote {json_out}")
+        mean = {k: float(np.mean([r[k] for r in results])) for k in COSTS}
+        # the budget beside the figure: model rows per control step and segment (1.2 for a plain controller, whose 480
+        # simulated steps include the warm-up); counted over this run's segments, so a resumed run shows its new part's
+        rows_per_step = physics.rows / max(1, len(todo) * (COST_END_IDX - CONTROL_START_IDX))
+        stats = {"wall_s": wall, **physics.stats(), "rows_per_step": rows_per_step}
+        stats["resumed_segments"] = len(segments) - len(todo)
+        table = Table(title=f"{controller} on {len(results)} segments")
+        for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "rows/step", "wall s"):
+            table.add_column(column, justify="left" if column == "controller" else "right")
+        table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{rows_per_step:.0f}", f"{wall:.2f}")
+        console.print(table)
+        if json_out is not None:
+            payload = {
+                "controller": controller,
+                "data": data_identity(segments),
+                "segments": results,
+                "mean": mean,
+                "stats": stats,
+            }
+            if config is not None:
+                payload["search"] = dataclasses.asdict(config)
+            write_json(json_out, payload)
+            console.print(f"wrote {json_out}")
