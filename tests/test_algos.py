@@ -87,7 +87,7 @@ def test_search_state_is_not_saved(env, tmp_path):
     model.learn(8)
     model.save(tmp_path / "m.zip")
     loaded = AlphaGoControl.load(tmp_path / "m.zip")
-    assert loaded.buffer is None and loaded.env is None
+    assert loaded.replay_buffer is None and loaded.env is None
     assert loaded.search_config() == model.search_config()
 
 

@@ -1,6 +1,6 @@
 """``agc-zoo train``: train an algorithm from its config into rl-zoo3's log layout, then score it against the PID."""
 
-import time
+import signal
 from pathlib import Path
 from typing import Annotated
 
@@ -17,9 +17,9 @@ from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
-from sb3_agc.zoo.evaluation import policy_function, training_record
+from sb3_agc.zoo.evaluation import policy_function
 from sb3_agc.zoo.registry import canonical
-from sb3_agc.zoo.training import Run, next_run_folder, parse_params, read_config, split_segments
+from sb3_agc.zoo.training import Run, build_kwargs, next_run_folder, parse_params, read_config, split_segments
 
 
 class RichProgress(BaseCallback):
@@ -58,7 +58,12 @@ def train_command(
     eval_segs: Annotated[int, typer.Option(min=1, help="Held-back segments for evaluation.")] = 4,
     synthetic: Annotated[int, typer.Option(min=0, help="Built-in synthetic segments added to training.")] = 200,
     trained_agent: Annotated[
-        Path | None, typer.Option("--trained-agent", "-i", help="Continue training this saved .zip for N more steps.")
+        Path | None,
+        typer.Option("--trained-agent", "-i", help="Continue this saved .zip or checkpoint for N more steps."),
+    ] = None,
+    save_freq: Annotated[
+        int | None,
+        typer.Option("--save-freq", min=1, help="Save a checkpoint that -i resumes exactly every N env steps."),
     ] = None,
 ) -> None:
     """Train ALGO on TinyPhysics-v0 (extra hyperparameters: -params key:value ...)."""
@@ -71,18 +76,12 @@ def train_command(
     hyperparams = {**read_config(name, conf_file), **parse_params(extra)}
     if n_timesteps is not None:
         hyperparams["n_timesteps"] = n_timesteps
+    build_kwargs(name, hyperparams)  # refuse a bad hyperparameter before loading anything
     physics = PhysicsModel(resolve_model(model))
     train_segments, eval_segments = split_segments(data, eval_segs, synthetic)
-    folder = next_run_folder(log_folder, name)
-    before = training_record(trained_agent) if trained_agent else {}  # the continued run's budget counts on
-    rows_before, wall_before = int(before.get("model_rows", 0)), float(before.get("wall_s", 0.0))
-    run = Run(name, hyperparams, folder, seed, train_segments, eval_segments, physics, trained_agent, rows_before)
-    learner = run.build()
-    since = f" (continuing {trained_agent} from step {learner.num_timesteps})" if trained_agent else ""
-    console.print(f"training {name} for {run.n_timesteps} steps into {run.folder}{since}")
     args = {
         "algo": name,
-        "n_timesteps": run.n_timesteps,
+        "n_timesteps": int(hyperparams["n_timesteps"]),
         "seed": seed,
         "conf_file": conf_file,
         "data": data,
@@ -90,22 +89,25 @@ def train_command(
         "synthetic": synthetic,
         "params": extra,
         "trained_agent": str(trained_agent) if trained_agent else None,
+        "save_freq": save_freq,
     }
-    start = time.perf_counter()
-
-    def budget() -> dict:
-        wall, rows = wall_before + time.perf_counter() - start, rows_before + physics.rows
-        return {"total_timesteps": learner.num_timesteps, "wall_s": wall, "model_rows": rows}
-
+    folder = next_run_folder(log_folder, name)
+    run = Run(name, hyperparams, folder, seed, train_segments, eval_segments, physics, trained_agent, save_freq, args)
+    learner = run.build()
+    since = f" (continuing {trained_agent} from step {learner.num_timesteps})" if trained_agent else ""
+    console.print(f"training {name} for {run.n_timesteps} steps into {run.folder}{since}")
+    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)  # a kill (preemption) saves as Ctrl-C does
     try:
         callbacks = [*run.callbacks, RichProgress(run.n_timesteps)]
         learner.learn(run.n_timesteps, callback=callbacks, reset_num_timesteps=trained_agent is None)
     except KeyboardInterrupt:
-        path = run.save({**args, **budget(), "interrupted_at": learner.num_timesteps})
+        path = run.save(interrupted_at=learner.num_timesteps)
         err_console.print(f"interrupted: saved {path} after {learner.num_timesteps} steps")
         raise typer.Exit(130) from None
-    spent = budget()
-    path = run.save({**args, **spent})
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    path = run.save()
+    spent = run.budget()
     console.print(f"saved {path} ({spent['wall_s']:.0f} s, {spent['model_rows']} model rows in all)")
     report(learner, physics, eval_segments, name)
 

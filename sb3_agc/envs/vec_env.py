@@ -43,13 +43,37 @@ class TinyPhysicsVecEnv(VecEnv):
         self.rng = np.random.default_rng(seed)
         self.task: ControlTask | None = None
         self.actions: np.ndarray | None = None
+        self.episode: tuple[dict, list[np.ndarray]] | None = None  # the sampler's state at the episode's start, its actions
 
     def seed(self, seed: int | None = None) -> Sequence[None]:
         self.rng = np.random.default_rng(seed)
         return [None] * self.num_envs
 
     def _start(self) -> np.ndarray:
+        self.episode = (self.rng.bit_generator.state, [])
         self.task = ControlTask.start(self.model, self.pool.sample(self.rng, self.num_envs))
+        return self.task.observe()
+
+    def snapshot(self) -> dict:
+        """What :meth:`restore` needs to put this env back where it is, mid-episode: the segment sampler's state when
+        the episode began and the actions played since (a few KB, where the simulator's histories are MB)."""
+        if self.episode is None:
+            return {"rng": self.rng.bit_generator.state, "actions": None}
+        return {"rng": self.episode[0], "actions": np.array(self.episode[1])}
+
+    def restore(self, snapshot: dict) -> None:
+        """Replay a :meth:`snapshot`: the same segments, stepped with the same actions (the simulator is exact, so
+        the state is the one saved; the replayed rows count on this env's model)."""
+        self.rng.bit_generator.state = snapshot["rng"]
+        self.task, self.episode = None, None
+        if snapshot["actions"] is not None:
+            self._start()
+            for action in snapshot["actions"]:
+                self.step_async(action)
+                self.step_wait()
+
+    def observe(self) -> np.ndarray:
+        """The current observation of each environment."""
         return self.task.observe()
 
     def reset(self) -> np.ndarray:
@@ -59,6 +83,7 @@ class TinyPhysicsVecEnv(VecEnv):
         self.actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
 
     def step_wait(self) -> VecEnvStepReturn:
+        self.episode[1].append(self.actions)
         rewards = self.task.step(self.actions).astype(np.float32)
         done = self.task.done
         infos: list[dict] = [{} for _ in range(self.num_envs)]

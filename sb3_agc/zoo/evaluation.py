@@ -1,5 +1,7 @@
 """What the zoo can evaluate: built-in controllers, controller files, search planners and trained ``.zip`` models."""
 
+import json
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,7 +16,7 @@ from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS, Planner, SearchConfig, preset
 from sb3_agc.sim.batch import BatchSim
 from sb3_agc.sim.rollout import BatchController
-from sb3_agc.zoo.registry import canonical, get_algo
+from sb3_agc.zoo.registry import canonical, get_algo, own_hyperparameters
 
 
 def policy_function(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
@@ -37,6 +39,21 @@ def algo_from_path(path: Path) -> str | None:
     return None
 
 
+def load_saved(algo: str, path: Path, **kwargs) -> BaseAlgorithm:
+    """``algo``'s ``load(path, **kwargs)``, refusing (ValueError) a ``.zip`` that another algorithm saved: SB3 would
+    load any archive whose policy fits.
+
+    :param algo: an algorithm name or alias
+    :param path: the saved ``.zip``
+    """
+    with zipfile.ZipFile(path) as archive:
+        saved = json.loads(archive.read("data"))
+    missing = [key for key in own_hyperparameters(algo) if key not in saved]
+    if missing:
+        raise ValueError(f"saved by another algorithm: it holds no {missing[0]}")
+    return get_algo(algo).load(path, **kwargs)
+
+
 def load_trained(path: Path, algo: str | None = None) -> BaseAlgorithm:
     """A saved ``.zip`` model; its algorithm is ``algo`` or read off the path (``logs/<algo>/...``, ``models/<Algo>/``)."""
     path = Path(path)
@@ -46,8 +63,8 @@ def load_trained(path: Path, algo: str | None = None) -> BaseAlgorithm:
     if algo is None:
         raise AGCError(f"{path}: cannot tell which algorithm saved it; pass --algo")
     try:
-        return get_algo(algo).load(path, device="cpu")
-    except Exception as e:  # a damaged or foreign archive
+        return load_saved(algo, path, device="cpu")
+    except Exception as e:  # a damaged or foreign archive, or another algorithm's
         raise AGCError(f"{path}: not a saved {canonical(algo)} model ({e.__class__.__name__})") from None
 
 

@@ -2,7 +2,9 @@
 
 import ast
 import importlib.resources
+import math
 import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,18 +18,23 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from sb3_agc.envs import ENV_ID, TinyPhysicsVecEnv
 from sb3_agc.errors import AGCError
+from sb3_agc.files import atomic_write
 from sb3_agc.sim.assets import resolve_segments
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.segments import Segment
+from sb3_agc.sim.segments import Segment, read_segment
 from sb3_agc.sim.synthetic import synthetic_segments
-from sb3_agc.zoo.registry import canonical, get_algo
+from sb3_agc.zoo.checkpoints import Checkpoints, restore
+from sb3_agc.zoo.evaluation import load_saved, training_record
+from sb3_agc.zoo.registry import canonical, check_hyperparameters, get_algo
 
 # The configs shipped in the package (the checkout's top-level configs/ links to them).
 CONFIGS = importlib.resources.files("sb3_agc") / "configs"
-# Keys of a config entry that describe the run rather than the algorithm: rl-zoo3's, then agc-zoo's evaluation keys,
-# which rl-zoo3 takes as its --eval-freq and --eval-episodes flags instead.
+# Keys of a config entry that describe the run rather than the algorithm, with their types: rl-zoo3's (whose configs
+# write n_timesteps as !!float 1e6), then agc-zoo's evaluation keys, which rl-zoo3 takes as its --eval-freq and
+# --eval-episodes flags instead. All but the policy are counts of at least 1.
 EVAL_KEYS = ("eval_freq", "eval_episodes")
-RUN_KEYS = ("n_timesteps", "policy", "n_envs", *EVAL_KEYS)
+RUN_TYPES: dict[str, Any] = {"n_timesteps": float, "policy": str, "n_envs": int, "eval_freq": int, "eval_episodes": int}
+RUN_KEYS = tuple(RUN_TYPES)
 
 
 def shipped_configs() -> list[str]:
@@ -48,10 +55,12 @@ def read_config(algo: str, conf_file: Path | None = None) -> dict[str, Any]:
         raise AGCError(f"{conf_file}: no such config file, nor a shipped config ({', '.join(shipped_configs())})")
     try:
         configs = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
+    except (yaml.YAMLError, UnicodeDecodeError) as e:
         raise AGCError(f"{path}: not valid YAML ({e.__class__.__name__})") from None
     if not isinstance(configs, dict) or ENV_ID not in configs:
         raise AGCError(f"{path}: has no {ENV_ID} entry")
+    if not isinstance(configs[ENV_ID], dict):
+        raise AGCError(f"{path}: its {ENV_ID} entry is not a mapping of hyperparameters to values")
     return dict(configs[ENV_ID])
 
 
@@ -77,8 +86,9 @@ def parse_params(tokens: list[str], sep: str = ":", what: str = "hyperparameter"
     return params
 
 
-def build_kwargs(hyperparams: dict[str, Any]) -> dict[str, Any]:
-    """Algorithm keyword arguments from a config entry: rl-zoo3 writes policy_kwargs as a Python expression."""
+def build_kwargs(algo: str, hyperparams: dict[str, Any]) -> dict[str, Any]:
+    """Algorithm keyword arguments from a config entry, checked against the algorithm's schema (the run's keys, too):
+    rl-zoo3 writes policy_kwargs as a Python expression."""
     kwargs = {k: v for k, v in hyperparams.items() if k not in RUN_KEYS}
     for key in ("policy_kwargs", "search_kwargs"):
         if isinstance(kwargs.get(key), str):
@@ -86,22 +96,29 @@ def build_kwargs(hyperparams: dict[str, Any]) -> dict[str, Any]:
                 kwargs[key] = eval(kwargs[key], {"__builtins__": {}}, {"dict": dict, "nn": th.nn})  # rl-zoo3's convention
             except Exception as e:
                 raise AGCError(f"{key}: cannot read {kwargs[key]!r} ({e.__class__.__name__})") from None
+    run = {k: v for k, v in hyperparams.items() if k in RUN_KEYS}
+    check_hyperparameters(algo, {**run, **kwargs}, RUN_TYPES)
+    for key, value in run.items():
+        if key != "policy" and not 1 <= value < math.inf:
+            raise AGCError(f"bad hyperparameter: {key} must be a finite count of at least 1, not {value!r}")
     return kwargs
 
 
-def split_segments(data: Path | None, eval_segs: int, synthetic: int) -> tuple[list[Path | Segment], list[Path | Segment]]:
+def split_segments(data: Path | None, eval_segs: int, synthetic: int) -> tuple[list[Path | Segment], list[Segment]]:
     """Training segments and held-back evaluation segments.
 
-    With real data the first ``eval_segs`` files (sorted, as the official evaluation takes them) are held back and the
-    rest, plus ``synthetic`` built-in segments, are for training (all of them may be held back when synthetic segments
-    remain to train on). Without data both come from the synthetic generator, with different seeds.
+    With real data the first ``eval_segs`` files (sorted, as the official evaluation takes them) are held back, read and
+    checked here, and the rest, plus ``synthetic`` built-in segments, are for training (all of them may be held back
+    when synthetic segments remain to train on). Without data both come from the synthetic generator, with different
+    seeds.
     """
     sources = resolve_segments(data)
     if sources and isinstance(sources[0], Segment):
         return synthetic_segments(synthetic, seed=0), synthetic_segments(eval_segs, seed=1)
+    held_back = [read_segment(path) for path in sources[:eval_segs]]  # a segment too short says so, not the count
     if len(sources) < eval_segs or (len(sources) == eval_segs and synthetic == 0):
         raise AGCError(f"{len(sources)} segments cannot hold back {eval_segs} for evaluation and still train")
-    return [*sources[eval_segs:], *synthetic_segments(synthetic)], sources[:eval_segs]
+    return [*sources[eval_segs:], *synthetic_segments(synthetic)], held_back
 
 
 def next_run_folder(log_folder: Path, algo: str) -> Path:
@@ -141,6 +158,11 @@ class Run:
     :param algo: registered algorithm name
     :param hyperparams: the config entry after overrides
     :param folder: where the run writes
+    :param trained_agent: a saved model, or a checkpoint, to continue (rl-zoo3's ``-i``)
+    :param save_freq: env steps between checkpoints (rl-zoo3's ``--save-freq``); None saves only at the end
+    :param args: the command's options, recorded in ``args.yml`` with the budget
+    :param rows_before: model rows spent before this run, by the runs it continues (read when it is built)
+    :param wall_before: wall seconds likewise
     """
 
     algo: str
@@ -151,17 +173,23 @@ class Run:
     eval_segments: list
     physics: PhysicsModel
     trained_agent: Path | None = None
+    save_freq: int | None = None
+    args: dict[str, Any] = field(default_factory=dict)
     rows_before: int = 0
+    wall_before: float = 0.0
     callbacks: list[BaseCallback] = field(default_factory=list)
     model: BaseAlgorithm | None = None
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    started: float = field(default=0.0, init=False)
 
     @property
     def n_timesteps(self) -> int:
         return int(self.hyperparams["n_timesteps"])
 
     def build(self) -> BaseAlgorithm:
-        """The environments, the algorithm and the evaluation callback; the run folder is created here, and removed
-        again if the algorithm rejects its hyperparameters."""
+        """The environments, the algorithm and the evaluation callback; the hyperparameters are checked first, then
+        the run folder is created, and removed again if the algorithm rejects them."""
+        self.kwargs = build_kwargs(self.algo, self.hyperparams)
         self.folder.mkdir(parents=True, exist_ok=False)
         try:
             return self._build()
@@ -173,15 +201,14 @@ class Run:
         n_envs = int(self.hyperparams.get("n_envs", 1))
         env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments)
         env = VecMonitor(env, str(self.folder / "0.monitor.csv"))
-        cls = get_algo(self.algo)
-        kwargs = build_kwargs(self.hyperparams)
         if self.trained_agent is not None:
-            self.model = self._load(cls, env, {k: v for k, v in kwargs.items() if k != "policy_kwargs"})
+            self.model = self._load(env, {k: v for k, v in self.kwargs.items() if k != "policy_kwargs"})
         else:
             try:
-                self.model = cls(self.hyperparams.get("policy", "MlpPolicy"), env, seed=self.seed, **kwargs)
-            except (TypeError, ValueError) as e:
-                raise AGCError(f"{self.algo}: bad hyperparameter ({e})") from None
+                policy = self.hyperparams.get("policy", "MlpPolicy")
+                self.model = get_algo(self.algo)(policy, env, seed=self.seed, **self.kwargs)
+            except (TypeError, ValueError, AssertionError) as e:  # SB3 asserts some of its ranges
+                raise AGCError(f"{self.algo}: bad hyperparameter ({_first_line(e)})") from None
         # The evaluation env has its own model instance, so ``physics.rows`` counts training rows only.
         eval_physics = PhysicsModel(self.physics.path)
         n_eval = min(len(self.eval_segments), 16)
@@ -200,29 +227,57 @@ class Run:
                 verbose=0,
             )
         )
+        if self.save_freq is not None:
+            self.callbacks.append(Checkpoints(self.save_freq, self.folder, self.budget, self._record_checkpoint))
+        self.started = time.perf_counter()
         return self.model
 
-    def _load(self, cls: type[BaseAlgorithm], env, kwargs: dict[str, Any]) -> BaseAlgorithm:
+    def _load(self, env, kwargs: dict[str, Any]) -> BaseAlgorithm:
         """The saved model to continue (rl-zoo3's ``-i``), on the new env, with the config's hyperparameters except
-        the network's shape, which the saved weights fix."""
+        the network's shape, which the saved weights fix. A checkpoint continues exactly where it was saved (its
+        episode, replay buffer and random states); a final model on fresh episodes, with an empty replay buffer."""
         path = Path(self.trained_agent)
         if path.suffix != ".zip" or not path.is_file():
             raise AGCError(f"{path}: no such saved model (.zip) to continue from")
         try:
-            return cls.load(path, env=env, seed=self.seed, device="cpu", **kwargs)
+            model = load_saved(self.algo, path, env=env, seed=self.seed, device="cpu", force_reset=False, **kwargs)
         except Exception as e:  # a damaged archive, another algorithm's model, or mismatched spaces
-            raise AGCError(f"{path}: cannot continue it as {self.algo} ({e.__class__.__name__}: {e})") from None
+            raise AGCError(f"{path}: cannot continue it as {self.algo} ({e.__class__.__name__}: {_first_line(e)})") from None
+        budget = restore(model, path)
+        if budget is None:
+            model._last_obs = None  # fresh episodes, as load's force_reset gives
+            budget = training_record(path)  # the run's args.yml beside the model, if any
+        # The replayed episode's rows are the checkpoint's, already in its budget.
+        self.rows_before = int(budget.get("model_rows", 0)) - self.physics.rows
+        self.wall_before = float(budget.get("wall_s", 0.0))
+        return model
 
-    def save(self, args: dict[str, Any]) -> Path:
-        """The final model and rl-zoo3's ``TinyPhysics-v0/config.yml`` and ``args.yml``."""
-        path = self.folder / f"{ENV_ID}.zip"
-        self.model.save(path)
+    def budget(self) -> dict[str, Any]:
+        """The budget so far, the continued runs' included: env steps, wall seconds and training model rows."""
+        wall, rows = self.wall_before + time.perf_counter() - self.started, self.rows_before + self.physics.rows
+        return {"total_timesteps": self.model.num_timesteps, "wall_s": wall, "model_rows": rows}
+
+    def _record_checkpoint(self, path: Path, budget: dict[str, Any]) -> None:
+        self.save_meta({**budget, "checkpoint": path.name})
+
+    def save_meta(self, record: dict[str, Any]) -> None:
+        """rl-zoo3's ``TinyPhysics-v0/config.yml`` and ``args.yml`` (the options and ``record``), each atomically."""
         meta = self.folder / ENV_ID
-        meta.mkdir(exist_ok=True)
-        (meta / "config.yml").write_text(yaml.safe_dump({k: _plain(v) for k, v in self.hyperparams.items()}))
-        (meta / "args.yml").write_text(yaml.safe_dump({k: _plain(v) for k, v in args.items()}))
+        for name, content in (("config.yml", self.hyperparams), ("args.yml", {**self.args, **record})):
+            text = yaml.safe_dump({k: _plain(v) for k, v in content.items()})
+            atomic_write(meta / name, lambda tmp, text=text: Path(tmp).write_text(text))
+
+    def save(self, **record: Any) -> Path:
+        """The model, atomically, and its records with the budget so far and ``record``."""
+        path = self.folder / f"{ENV_ID}.zip"
+        atomic_write(path, self.model.save)
+        self.save_meta({**self.budget(), **record})
         return path
 
 
 def _plain(value: Any) -> Any:
     return value if isinstance(value, (int, float, str, bool, list, dict, type(None))) else str(value)
+
+
+def _first_line(error: Exception) -> str:
+    return next(iter(str(error).splitlines()), "")

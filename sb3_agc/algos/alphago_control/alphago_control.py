@@ -1,5 +1,6 @@
 """AlphaGoControl: guided MCTS collects the data, an SB3 ActorCriticPolicy distils it (the paper's section 4)."""
 
+from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -7,6 +8,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import safe_mean
 
@@ -107,6 +109,13 @@ class AlphaGoControl(BaseAlgorithm):
         device: th.device | str = "cpu",
         _init_setup_model: bool = True,
     ):
+        counts = {"batch_size": batch_size, "buffer_size": buffer_size, "n_workers": n_workers, "episode_steps": episode_steps}
+        amounts = {"n_epochs": n_epochs, "bc_steps": bc_steps, "prior_handover": prior_handover, "ent_coef": ent_coef}
+        amounts |= {"vf_coef": vf_coef, "l2_coef": l2_coef}
+        for bound, values in ((1, counts), (0, amounts)):
+            for name, value in values.items():
+                if value < bound:
+                    raise ValueError(f"{name} must be at least {bound}, not {value!r}")
         policy_kwargs = {"net_arch": [256, 256], "activation_fn": th.nn.ReLU, "log_std_init": -2.0, **(policy_kwargs or {})}
         super().__init__(
             policy,
@@ -175,11 +184,28 @@ class AlphaGoControl(BaseAlgorithm):
         self.policy = self.policy_class(self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs)
         self.policy = self.policy.to(self.device)
         self.rng = np.random.default_rng(self.seed)
-        self.buffer: ReplayBuffer | None = None
+        self.replay_buffer: ReplayBuffer | None = None
         self._search: GuidedMCTS | None = None
 
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "policy.optimizer"], []  # Adam's moments too, so that a continued run trains on as one would
+
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "buffer", "rng", "_search"]
+        return [*super()._excluded_save_params(), "rng", "_search"]  # SB3's list has replay_buffer
+
+    def save_replay_buffer(self, path: str | Path) -> None:
+        """Pickle the buffer of searched states, as SB3's off-policy learners save theirs (for checkpoints).
+
+        :param path: the ``.pkl`` file
+        """
+        save_to_pkl(path, self.replay_buffer, self.verbose)
+
+    def load_replay_buffer(self, path: str | Path) -> None:
+        """Load a buffer that :meth:`save_replay_buffer` wrote.
+
+        :param path: the ``.pkl`` file
+        """
+        self.replay_buffer = load_from_pkl(path, self.verbose)
 
     # The policy as plain numpy functions, for the search.
     def policy_mean(self, obs: np.ndarray) -> np.ndarray:
@@ -233,9 +259,9 @@ class AlphaGoControl(BaseAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         losses: dict[str, list[float]] = {"policy_loss": [], "value_loss": [], "entropy": [], "l2": []}
-        batches = max(1, len(self.buffer) // self.batch_size)
+        batches = max(1, len(self.replay_buffer) // self.batch_size)
         for _ in range(self.n_epochs * batches):
-            batch = self.buffer.sample(self.rng, self.batch_size)
+            batch = self.replay_buffer.sample(self.rng, self.batch_size)
             obs, actions, target, value = (
                 th.as_tensor(getattr(batch, f), device=self.device) for f in ("obs", "actions", "target", "value")
             )
@@ -271,9 +297,9 @@ class AlphaGoControl(BaseAlgorithm):
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         model, pool = self._sources()
-        if self.buffer is None:
+        if self.replay_buffer is None:
             width = self.search_config().max_children
-            self.buffer = ReplayBuffer(self.buffer_size, self.observation_space.shape[0], width)
+            self.replay_buffer = ReplayBuffer(self.buffer_size, self.observation_space.shape[0], width)
         callback.on_training_start(locals(), globals())
         if self.bc_steps and self.num_timesteps == 0:
             self.logger.record("train/bc_loss", self.behaviour_clone(model, pool, self.bc_steps))
@@ -289,14 +315,14 @@ class AlphaGoControl(BaseAlgorithm):
 
     def _collect(self, model: PhysicsModel, pool: SegmentPool, callback, total_timesteps: int) -> bool:
         """One iteration of search over fresh segments; False when a callback asks to stop."""
+        callback.on_rollout_start()  # before the segments are drawn, so a checkpoint saved here resumes exactly
         search = self._make_search()
         rows_before = model.rows
         task = ControlTask.start(model, pool.sample(self.rng, self.n_workers))
         returns = np.zeros(len(task))
-        callback.on_rollout_start()
         for _ in range(self.episode_steps):
             batch, rewards = search_step(task, search)
-            self.buffer.add(batch)
+            self.replay_buffer.add(batch)
             returns += rewards
             self.num_timesteps += len(task)
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
