@@ -57,11 +57,12 @@ class ResultsLog:
     def _read(self, header: dict) -> None:
         raw = self.path.read_bytes()
         complete = raw[: raw.rfind(b"\n") + 1]  # everything up to the last full line
-        lines = complete.decode().splitlines()
         try:
-            records = [json.loads(line) for line in lines]
-        except json.JSONDecodeError:
-            raise AGCError(f"{self.path}: not a results file written by agc-zoo eval") from None
+            records = [json.loads(line) for line in complete.decode().splitlines()]
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            records = None
+        if records is None or not all(isinstance(r, dict) for r in records) or any("name" not in r for r in records[1:]):
+            raise AGCError(f"{self.path}: not a results file written by agc-zoo eval")
         if not records or records[0].get("header") != header:
             raise AGCError(f"{self.path}: holds results of another evaluation; its header differs from this one's")
         if len(complete) < len(raw):
