@@ -144,7 +144,7 @@ def test_good_eval_writes_json(tmp_path, reference):
             assert s[key] == pytest.approx(reference["pid"][s["name"]][key], rel=1e-9)
     for key in ("lataccel_cost", "jerk_cost", "total_cost"):
         assert payload["mean"][key] == pytest.approx(sum(s[key] for s in payload["segments"]) / 2)
-    assert set(payload["stats"]) == {"wall_s", "model_calls", "model_rows", "resumed_segments"}
+    assert set(payload["stats"]) == {"wall_s", "model_calls", "model_rows", "rows_per_step", "resumed_segments"}
     assert payload["stats"]["wall_s"] > 0
     assert payload["stats"]["model_rows"] == 2 * 480
 
