@@ -190,6 +190,13 @@ class AlphaGoControl(BaseAlgorithm):
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer"], []  # Adam's moments too, so that a continued run trains on as one would
 
+    def set_parameters(self, load_path_or_dict, exact_match: bool = True, device: th.device | str = "auto") -> None:
+        """SB3's, except that a model saved without its optimizer's state (before sb3-agc saved it) loads with the
+        fresh optimizer it was saved with in effect."""
+        if isinstance(load_path_or_dict, dict) and "policy.optimizer" not in load_path_or_dict:
+            load_path_or_dict = {**load_path_or_dict, "policy.optimizer": self.policy.optimizer.state_dict()}
+        super().set_parameters(load_path_or_dict, exact_match, device)
+
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "rng", "_search"]  # SB3's list has replay_buffer
 
