@@ -1,9 +1,12 @@
 """The batched simulator reproduces the official costs exactly, batched or not, and branches leave it untouched."""
 
+import csv
+
 import numpy as np
 import pytest
 
 from sb3_agc.controllers import controller_factory
+from sb3_agc.errors import AGCError
 from sb3_agc.sim.batch import BatchSim
 from sb3_agc.sim.constants import BINS, COST_END_IDX, encode
 from sb3_agc.sim.rollout import evaluate, rollout
@@ -110,3 +113,19 @@ def test_a_branch_knows_only_what_a_controller_sees(model, segment_files):
     branch = sim.branch(np.array([0, 1, 1]), np.random.default_rng(0))
     assert np.all(branch.action[:, warmup] == 0.0)  # the zero controller asked for 0
     np.testing.assert_array_equal(branch.action[:, 100:110], sim.action[[0, 1, 1], 100:110])
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda rows: rows.__setitem__(3, rows[3][:1] + ["1e300"] + rows[3][2:]), "column vEgo: 1e\\+300 is outside"),
+        (lambda rows: rows.__setitem__(5, ["0.1"] + rows[5][1:]), "column t: 0.1 does not follow"),
+    ],
+)
+def test_implausible_segments_are_named(tmp_path, segment_files, edit, message):
+    rows = list(csv.reader(segment_files[0].read_text().splitlines()))
+    edit(rows)
+    bad = tmp_path / "00000.csv"
+    bad.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    with pytest.raises(AGCError, match=message):
+        read_segment(bad)

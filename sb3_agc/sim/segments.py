@@ -12,6 +12,9 @@ from sb3_agc.errors import AGCError
 from sb3_agc.sim.constants import ACC_G, CONTEXT_LENGTH, CONTROL_START_IDX, COST_END_IDX, FUTURE_PLAN_STEPS
 
 COLUMNS = ("vEgo", "aEgo", "roll", "targetLateralAcceleration", "steerCommand")
+# Bounds far outside anything a car logs (the challenge's data stay within about 40 m/s, 5 m/s^2, 0.2 rad and a steer
+# of 2), so that a corrupt value is named instead of silently giving a finite but meaningless cost.
+LIMITS = {"vEgo": 1e3, "aEgo": 1e3, "roll": math.pi, "targetLateralAcceleration": 1e3, "steerCommand": 1e3}
 
 
 def official_seed(name: str) -> int:
@@ -89,12 +92,21 @@ def read_segment(path: str | Path) -> Segment:
                 raise AGCError(f"{path}: missing column(s) {', '.join(missing)}")
             index = [header.index(c) for c in COLUMNS]
             columns: list[list[float]] = [[] for _ in COLUMNS]
+            time = header.index("t") if "t" in header else None
+            last = -math.inf
             for row, fields in enumerate(reader):
                 if len(fields) < len(header):
                     raise AGCError(f"{path}: row {row} has {len(fields)} fields, the header has {len(header)}")
                 for values, column, i in zip(columns, COLUMNS, index, strict=True):
                     blank_ok = column == "steerCommand" and row >= CONTROL_START_IDX
                     values.append(_number(fields[i], path, row, column, blank_ok))
+                    if abs(values[-1]) > LIMITS[column]:
+                        raise AGCError(f"{path}: row {row}, column {column}: {values[-1]:g} is outside +-{LIMITS[column]:g}")
+                if time is not None:
+                    now = _number(fields[time], path, row, "t", False)
+                    if now <= last:
+                        raise AGCError(f"{path}: row {row}, column t: {now:g} does not follow {last:g} (rows out of order)")
+                    last = now
     except OSError as e:
         raise AGCError(f"{path}: cannot read ({e.strerror})") from None
     except UnicodeDecodeError:
