@@ -1,14 +1,19 @@
-"""Table 1 of the paper on the shared segments: PID against the search variants, plus a small sweep.
+"""Table 1 of the paper: PID against the search variants, plus a sweep of the default's settings.
 
-    python bench/planning.py [--data DIR] [--model FILE] [--num-segs N] [--sweep-segs N] [--seed S] [--out FILE]
+    python bench/planning.py [--data DIR] [--num-segs N] [--sweep-data DIR] [--sweep-segs N] [--cache DIR] ...
 
 Per method it prints and records the total cost (mean +- std over segments), model rows per control step, wall time
-per control step and the ratio of that time to the PID's. The sweep varies depth, simulations, sigma and rollout
-horizon of the default guided search one at a time. Results go to ``zoo_results/planning.md`` below its findings
-section (which this script keeps), with the command, seed and machine.
+per control step and the ratio of that time to the PID's. The sweep changes one setting of the default guided search
+at a time, on ``--sweep-data`` (tune on training segments, report on the evaluation set). Results go to
+``zoo_results/planning.md`` below its findings section (which this script keeps), with the command, seed and machine.
+With ``--cache DIR`` every measured row is kept as JSON and reused by later runs, so the rows can be measured by
+several runs side by side (``--methods``) and the table assembled by a last run that measures nothing new.
 """
 
 import argparse
+import dataclasses
+import hashlib
+import json
 import os
 import platform
 import sys
@@ -26,21 +31,34 @@ from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 
 MARKER = "<!-- everything below is written by bench/planning.py -->"
-METHODS = ["pid", "mcts", "paper", "guided-mcts", "ablation-no-sampling", "ablation-no-rollouts"]
+METHODS = ["pid", "mcts", "paper", "guided-mcts-v1", "guided-mcts", "ablation-no-sampling", "ablation-no-rollouts"]
 SWEEP = {
-    "depth": [1],
-    "simulations": [4, 8, 32],
-    "sigma": [0.02, 0.1],
-    "horizon": [7, 27],
-    "hold": [1],
-    "warm_start": [False],
-    "transitions": ["sample"],
-    "choose": ["q"],
-    "temperature": [0.1, 1.0],
+    "plan": [0],
+    "smooth_cost": [0.0, 200.0],
+    "variance_cost": [0.0, 20.0],
+    "recentre": [False],
+    "simulations": [24, 64],
+    "sigma": [0.05, 0.2],
+    "knots": [2, 8],
 }
 
 
-def run(model: PhysicsModel, segments, method: str, seed: int, **settings) -> dict:
+def run(model: PhysicsModel, segments, method: str, seed: int, raw: float, cache: Path | None = None, **settings) -> dict:
+    """One row, measured, or read from ``cache`` where the same method, settings, seed and segments were measured; a
+    row keeps the raw onnxruntime rate of the run that measured it, so its speed ratio is one run's."""
+    search = None if method == "pid" else dataclasses.asdict(preset(method, seed=seed, **settings))  # what was run
+    key = json.dumps([method, search, [getattr(s, "name", str(s)) for s in segments]])
+    saved = cache / f"{hashlib.sha256(key.encode()).hexdigest()[:16]}.json" if cache else None
+    if saved is not None and saved.is_file():
+        return json.loads(saved.read_text())["row"]
+    row = {**measure(model, segments, method, seed, **settings), "raw_rows_per_s": raw}
+    if saved is not None:
+        saved.parent.mkdir(parents=True, exist_ok=True)
+        saved.write_text(json.dumps({"key": key, "row": row}))
+    return row
+
+
+def measure(model: PhysicsModel, segments, method: str, seed: int, **settings) -> dict:
     if method == "pid":
         factory = controller_factory("pid")
     else:
@@ -52,8 +70,8 @@ def run(model: PhysicsModel, segments, method: str, seed: int, **settings) -> di
     costs = np.array([r["total_cost"] for r in results])
     control_steps = len(segments) * (COST_END_IDX - CONTROL_START_IDX)
     return {
-        "mean": costs.mean(),
-        "std": costs.std(),
+        "mean": float(costs.mean()),
+        "std": float(costs.std()),
         "rows_per_step": (model.rows - rows) / control_steps,
         "rows_per_s": (model.rows - rows) / wall,
         "s_per_step": wall / (COST_END_IDX - CONTROL_START_IDX),
@@ -66,7 +84,9 @@ def main() -> None:
     parser.add_argument("--data")
     parser.add_argument("--model")
     parser.add_argument("--num-segs", type=int, default=12)
-    parser.add_argument("--sweep-segs", type=int, default=1)
+    parser.add_argument("--sweep-data", help="The sweep's segments (default: --data)")
+    parser.add_argument("--sweep-segs", type=int, default=4)
+    parser.add_argument("--cache", type=Path, help="Keep and reuse each measured row as JSON in this folder")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--no-sweep", action="store_true")
@@ -97,30 +117,33 @@ def main() -> None:
 
     table = {}
     for method in args.methods.split(","):
-        table[method] = r = run(model, segments, method, args.seed)
+        table[method] = r = run(model, segments, method, args.seed, raw, args.cache)
         pid = table.get("pid", r)
         line = (
             f"| {method} | {r['mean']:.2f} | {r['std']:.2f} | {r['mean'] / pid['mean'] - 1:+.1%} | {r['rows_per_step']:.0f} "
-            f"| {r['s_per_step']:.3f} | {r['s_per_step'] / pid['s_per_step']:.1f} | {r['rows_per_s'] / raw:.2f} |"
+            f"| {r['s_per_step']:.3f} | {r['s_per_step'] / pid['s_per_step']:.1f} "
+            f"| {r['rows_per_s'] / r['raw_rows_per_s']:.2f} |"
         )
         print(line, flush=True)
         lines.append(line)
         write()
 
     if not args.no_sweep:
-        sweep_segments = segments[: args.sweep_segs]
-        base = run(model, sweep_segments, "pid", args.seed)
+        sweep_segments = resolve_segments(args.sweep_data or args.data, args.sweep_segs)
+        base = run(model, sweep_segments, "pid", args.seed, raw, args.cache)
+        default = run(model, sweep_segments, "guided-mcts", args.seed, raw, args.cache)
+        where = args.sweep_data or source
         lines += [
             "",
-            f"Sweep of `guided-mcts` on the first {len(sweep_segments)} segments (PID there: {base['mean']:.2f}); "
-            "one setting changed at a time from the default.",
+            f"Sweep of `guided-mcts` on the first {len(sweep_segments)} segments of {where} (PID there: "
+            f"{base['mean']:.2f}, the default {default['mean']:.2f}); one setting changed at a time from the default.",
             "",
             "| setting | value | total cost | vs PID | model rows / control step |",
             "| --- | --- | ---: | ---: | ---: |",
         ]
         for key, values in SWEEP.items():
             for value in values:
-                r = run(model, sweep_segments, "guided-mcts", args.seed, **{key: value})
+                r = run(model, sweep_segments, "guided-mcts", args.seed, raw, args.cache, **{key: value})
                 line = (
                     f"| {key} | {value} | {r['mean']:.2f} | {r['mean'] / base['mean'] - 1:+.1%} | {r['rows_per_step']:.0f} |"
                 )

@@ -39,7 +39,7 @@ train AlphaZeroControl a0c "${A0C_STEPS:-51200}"
 train AlphaGoControl/ablation-no-sampling agc 4800 -params prior:uniform
 train AlphaGoControl/ablation-no-rollouts agc 4800 -params rollout:random guided_tree:False
 
-[ -f "$out/guided-mcts.json" ] || agc-zoo eval guided-mcts --data "$data" --json "$out/guided-mcts.json"
+[ -f "$out/guided-mcts.json" ] || agc-zoo eval guided-mcts-v1 --data "$data" --json "$out/guided-mcts.json"
 
 models=(AlphaGoControl AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts PPO SAC)
 zips=()

@@ -105,7 +105,7 @@ def test_expected_transitions_are_the_mean_of_sampled_ones(task):
 
 
 def test_warm_start_offers_the_prior_then_the_previous_plan(task):
-    search = GuidedMCTS(preset("guided-mcts", simulations=5, wave=5, horizon=3))
+    search = GuidedMCTS(preset("guided-mcts-v1", simulations=5, wave=5, horizon=3))
     first = search.search(task)
     pid = task.expert_action()
     second = search.search(task)
@@ -127,7 +127,7 @@ def test_the_default_plays_the_softmax_weighted_mean_of_its_root_actions(task):
 
 
 def test_refine_draws_later_waves_around_the_best_child(task):
-    config = preset("guided-mcts", simulations=8, wave=4, horizon=3, refine=True, sigma=0.05)
+    config = preset("guided-mcts-v1", simulations=8, wave=4, horizon=3, refine=True, sigma=0.05)
     result = GuidedMCTS(config).search(task)
     first, later = slice(0, 4), slice(4, 8)
     best = result.actions[np.arange(3), np.argmax(result.q[:, first], axis=1)]
@@ -145,7 +145,7 @@ def test_settings_are_checked():
         SearchConfig(depth=0)
     with pytest.raises(AGCError, match="needs a policy"):
         GuidedMCTS(SearchConfig(prior="policy"))
-    assert set(PRESETS) >= {"paper", "guided-mcts", "mcts", "ablation-no-sampling", "ablation-no-rollouts"}
+    assert set(PRESETS) >= {"paper", "guided-mcts", "guided-mcts-v1", "mcts", "ablation-no-sampling", "ablation-no-rollouts"}
 
 
 def test_plans_warm_start_from_the_played_plan_shifted_by_one_step(task):

@@ -159,15 +159,14 @@ PRESETS: dict[str, SearchConfig] = {
     # Ablation B: PID-guided proposals at every level, but random rollouts.
     "ablation-no-rollouts": SearchConfig(rollout="random", guided_tree=False),
 }
-# The measured default (zoo_results/planning.md): PID-guided sampling and PID rollouts, planned on expected-value
-# transitions so that each root child's return is exact given its actions (no optimizer's curse from sampling
-# noise, so one rollout per child and a new child per simulation: widening with k = 1, alpha = 1). The root's
-# candidates are the PID's action, the previous step's plan (the PID plus the offset chosen last step) and Gaussian
-# draws around that plan; the offset is held 5 steps and the rollouts reach 20 steps, well past the plant's 3-5
-# step delay. Scores are expected step costs. The played action is the softmax(Q / 0.3)-weighted mean of the root
-# actions, not the argmax: near-equal candidates are averaged instead of picked by small differences, which cut the
-# jerk (25.3% below the PID on the shared segments against 21.7% for the argmax).
-PRESETS["guided-mcts"] = SearchConfig(
+# The first measured default (v1, zoo_results/planning.md): PID-guided sampling and PID rollouts, planned on
+# expected-value transitions so that each root child's return is exact given its actions (no optimizer's curse from
+# sampling noise, so one rollout per child and a new child per simulation: widening with k = 1, alpha = 1). The
+# root's candidates are the PID's action, the previous step's plan (the PID plus the offset chosen last step) and
+# Gaussian draws around that plan; the offset is held 5 steps and the rollouts reach 20 steps, well past the plant's
+# 3-5 step delay. Scores are expected step costs. The played action is the softmax(Q / 0.3)-weighted mean of the
+# root actions, not the argmax: near-equal candidates are averaged instead of picked by small differences.
+PRESETS["guided-mcts-v1"] = SearchConfig(
     simulations=16,
     wave=16,
     widening_k=1.0,
@@ -181,6 +180,16 @@ PRESETS["guided-mcts"] = SearchConfig(
     expected_cost=True,
     choose="mean",
     temperature=0.3,
+)
+# The measured default (v2): v1's search, but a root child is a 10-step plan of offsets from the PID (a smooth
+# perturbation at 4 knots, its last offset held to the rollout's end) instead of one held offset, the played plan is
+# shifted by a step to warm-start the next control step, the 32 simulations come in 4 waves that each recentre the
+# draws on the softmax(Q / tau)-weighted mean plan with half the sigma (MPPI-style refinement), and every simulated
+# step pays penalties on its squared steer change (50) and on the predicted lateral acceleration's variance (20), in
+# cost units. 626 model rows per control step and segment. Chosen on 4 training segments (00100-00103, PID 78.31):
+# v1 65.69, plans without penalties 55.56, smooth 200 55.83, smooth 50 53.53, smooth 50 + variance 20 53.08.
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v1"].replace(
+    plan=10, knots=4, simulations=32, wave=8, recentre=True, sigma=0.1, smooth_cost=50.0, variance_cost=20.0
 )
 
 
