@@ -149,7 +149,11 @@ def test_torch_backend_search_counts_its_rows_and_agrees_with_onnx(model, segmen
     (onnx_result, onnx_rows), (torch_result, torch_rows) = search("onnx"), search("torch")
     assert onnx_result.model_rows == onnx_rows and torch_result.model_rows == torch_rows
     assert torch_rows == onnx_rows  # the same rows counted the same way, on the twin
-    assert twin_of(model, "cpu").rows >= torch_rows
+    twin = twin_of(model, "cpu")
+    assert twin.rows >= torch_rows
+    before, own = model.rows, twin.rows
+    twin.count(10, backward=True)  # a differentiable rollout's 10 windows and their backward pass
+    assert twin.rows - own == 30 and model.rows - before == 30
     np.testing.assert_allclose(torch_result.q, onnx_result.q, rtol=1e-3, atol=1e-3)
     np.testing.assert_allclose(torch_result.action, onnx_result.action, atol=1e-3)
 

@@ -84,7 +84,7 @@ def test_eval_and_compare_trained_models(trained, tmp_path, reference, segment_f
 
     searched = tmp_path / "agc-search.json"
     args = ["eval", str(agc), "--search", "--num-segs", "1", "--json", str(searched)]
-    args += ["--set", "samples=2", "--set", "depth=1", "--set", "hold=1"]
+    args += ["--set", "simulations=4", "--set", "wave=4", "--set", "depth=1", "--set", "horizon=3"]  # a cheap search
     result = runner.invoke(app, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
     assert json.loads(searched.read_text())["search"]["prior"] == "policy"
