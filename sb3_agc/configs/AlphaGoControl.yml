@@ -1,7 +1,7 @@
 # rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry: 4,800 searched control steps, about
 # 1.5 M model rows (each step costs the search's rows, about 314 here); 9 min 12 s in all on a 2-core machine to
 # itself (538 s of training, then the held-back evaluation).
-# The search is the measured guided-mcts setting (sb3_agc/search/config.py) with the argmax choice: 16 root actions
+# The search is the measured guided-mcts-v1 setting (sb3_agc/search/config.py) with the argmax choice: 16 root actions
 # around the PID's plan, expected-value PID rollouts of 20 steps. The planner's newer mean-of-root-actions choice
 # (choose='mean', temperature 0.3) was tried as the collector and distilled worse (62.58 against 60.17 on the 12
 # held-back segments), so the collector keeps the argmax and tau 0.1.
