@@ -282,13 +282,16 @@ class TorchPhysicsModel:
         """
         t, s, d = sim.t, sim.seg, sim.data
         steps = np.minimum(np.arange(t - CONTEXT_LENGTH + 1, t + horizon), d.target.shape[1] - 1)
-        as_tensor = lambda x, dtype=torch.float32: torch.as_tensor(x, dtype=dtype, device=self.device)  # noqa: E731
+        arrays = {
+            "past_actions": sim.action[:, t - CONTEXT_LENGTH + 1 : t],
+            "exogenous": d.states32[s[:, None], steps[None]],
+            "past_tokens": sim.tokens[:, t - CONTEXT_LENGTH : t],
+            "current": sim.current,
+            "targets": d.target[s[:, None], steps[None, CONTEXT_LENGTH - 1 :]],
+        }
         return {
-            "past_actions": as_tensor(sim.action[:, t - CONTEXT_LENGTH + 1 : t]),
-            "exogenous": as_tensor(d.states32[s[:, None], steps[None]]),
-            "past_tokens": as_tensor(sim.tokens[:, t - CONTEXT_LENGTH : t], torch.int64),
-            "current": as_tensor(sim.current),
-            "targets": as_tensor(d.target[s[:, None], steps[None, CONTEXT_LENGTH - 1 :]]),
+            name: torch.as_tensor(x, dtype=torch.int64 if name == "past_tokens" else torch.float32, device=self.device)
+            for name, x in arrays.items()
         }
 
     def stats(self) -> dict[str, int]:
