@@ -11,6 +11,7 @@ import typer
 from rich.table import Table
 
 from agc_zoo.output import check_writable, console, progress_bar, write_json
+from sb3_agc.actors import import_ray
 from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
 from sb3_agc.files import exclusive
@@ -19,6 +20,7 @@ from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
+from sb3_agc.zoo.distributed import evaluate_on_ray
 from sb3_agc.zoo.evaluation import make_factory, search_config
 from sb3_agc.zoo.report import COSTS
 from sb3_agc.zoo.results import ResultsLog, data_identity
@@ -53,12 +55,23 @@ def eval_command(
         Path | None, typer.Option("--jsonl", help="Append each finished batch's per-segment costs to this JSON-lines file.")
     ] = None,
     resume: Annotated[bool, typer.Option(help="With --jsonl: skip the segments the file already holds.")] = False,
+    ray: Annotated[bool, typer.Option("--ray", help="Shard the segments over Ray actors (the [ray] extra).")] = False,
+    ray_address: Annotated[
+        str | None, typer.Option("--ray-address", help="With --ray: the cluster (default: RAY_ADDRESS, else a local one).")
+    ] = None,
+    ray_actors: Annotated[
+        int | None, typer.Option("--ray-actors", min=1, help="With --ray: how many actors (default: one per cluster CPU).")
+    ] = None,
 ) -> None:
     """Evaluate a controller or a search planner with the exact, batched simulator (all segments in lockstep)."""
     if json_out is not None:
         check_writable(json_out)
     if resume and jsonl is None:
         raise AGCError("--resume needs --jsonl, the file of the evaluation to continue")
+    if (ray_address is not None or ray_actors is not None) and not ray:
+        raise AGCError("--ray-address and --ray-actors go with --ray")
+    if ray:
+        import_ray()  # before any work: without the extra, one line naming it
     settings = parse_params(setting or [], sep="=", what="search setting")
     named = {"depth": depth, "simulations": sims, "sigma": sigma, "horizon": horizon}
     settings.update({k: v for k, v in named.items() if v is not None})
@@ -80,8 +93,19 @@ def eval_command(
         start = time.perf_counter()
         with progress_bar() as progress:
             task = progress.add_task(f"eval {controller}", total=len(todo) * (COST_END_IDX - CONTEXT_LENGTH))
-            on_batch = (lambda results, sim: log.append(results)) if log is not None else None
-            new = evaluate(physics, todo, factory, batch_size, on_batch, on_step=lambda rows: progress.advance(task, rows))
+            if ray:
+
+                def on_shard(results: list[dict]) -> None:
+                    if log is not None:
+                        log.append(results)
+                    progress.advance(task, len(results) * (COST_END_IDX - CONTEXT_LENGTH))
+
+                shape = {"batch_size": batch_size, "actors": ray_actors, "address": ray_address, "on_batch": on_shard}
+                new, counts = evaluate_on_ray(physics.path, todo, controller, settings, algo, search, config, **shape)
+            else:
+                on_batch = (lambda results, sim: log.append(results)) if log is not None else None
+                new = evaluate(physics, todo, factory, batch_size, on_batch, on_step=lambda rows: progress.advance(task, rows))
+                counts = physics.stats()
         wall = time.perf_counter() - start
         finished = {**done, **{r["name"]: r for r in new}}
         results = [finished[s.name] for s in segments]
@@ -89,8 +113,8 @@ def eval_command(
         mean = {k: float(np.mean([r[k] for r in results])) for k in COSTS}
         # the budget beside the figure: model rows per control step and segment (1.2 for a plain controller, whose 480
         # simulated steps include the warm-up); counted over this run's segments, so a resumed run shows its new part's
-        rows_per_step = physics.rows / max(1, len(todo) * (COST_END_IDX - CONTROL_START_IDX))
-        stats = {"wall_s": wall, **physics.stats(), "rows_per_step": rows_per_step}
+        rows_per_step = counts["model_rows"] / max(1, len(todo) * (COST_END_IDX - CONTROL_START_IDX))
+        stats = {"wall_s": wall, **counts, "rows_per_step": rows_per_step}
         stats["resumed_segments"] = len(segments) - len(todo)
         table = Table(title=f"{controller} on {len(results)} segments")
         for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "rows/step", "wall s"):

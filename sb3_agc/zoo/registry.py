@@ -65,14 +65,16 @@ def hyperparameters(name: str) -> dict[str, Any]:
 
 def own_hyperparameters(name: str) -> list[str]:
     """The hyperparameters of an algorithm that no registered algorithm outside its own line takes: a model it saved
-    holds them, which tells its ``.zip`` from another algorithm's (SB3's archives do not name their class).
+    holds them, which tells its ``.zip`` from another algorithm's (SB3's archives do not name their class). Settings
+    of where it runs (a class's ``execution``, such as its Ray actors) are not saved, so they are left out.
 
     :param name: an algorithm name or alias
     """
     cls = get_algo(name)
     others = [other for other in ALGOS if not (issubclass(cls, ALGOS[other]) or issubclass(ALGOS[other], cls))]
     shared = {key for other in others for key in hyperparameters(other)}
-    return [key for key in hyperparameters(name) if key not in shared]
+    unsaved = set(getattr(cls, "execution", ()))
+    return [key for key in hyperparameters(name) if key not in shared and key not in unsaved]
 
 
 def _alternatives(kind: Any) -> tuple:

@@ -12,8 +12,9 @@ from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import safe_mean
 
-from sb3_agc.algos.alphago_control.collector import ReplayBuffer, search_step
+from sb3_agc.algos.alphago_control.collector import ReplayBuffer, policy_mean, policy_value, search_episode
 from sb3_agc.algos.alphago_control.policies import ResidualPolicy
+from sb3_agc.algos.alphago_control.ray_collector import RayCollector
 from sb3_agc.envs.pool import SegmentPool
 from sb3_agc.envs.task import EPISODE_STEPS, ControlTask
 from sb3_agc.errors import AGCError
@@ -64,6 +65,9 @@ class AlphaGoControl(BaseAlgorithm):
     :param prior_handover: the iteration from which the policy's mean is the proposals' centre (0: never)
     :param bc_steps: gradient steps of PID behaviour cloning before the first iteration
     :param search_kwargs: further search settings
+    :param ray_actors: search on this many Ray actors (the ``[ray]`` extra), ``n_workers`` segments each per
+        iteration, instead of in this process (0); the same seed and actor count give the same weights
+    :param ray_address: with ``ray_actors``, the cluster (default: ``RAY_ADDRESS``, else a new local one)
     :param policy_kwargs: policy arguments (default ``net_arch=[256, 256]``, ReLU, ``log_std_init=-2``)
     :param tensorboard_log: TensorBoard folder
     :param verbose: 0 silent, 1 training info
@@ -73,6 +77,7 @@ class AlphaGoControl(BaseAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": ActorCriticPolicy, "ResidualPolicy": ResidualPolicy}
     policy: ActorCriticPolicy
+    execution: ClassVar[tuple[str, ...]] = ("ray_actors", "ray_address")  # where it runs: not saved, not learnt
 
     def __init__(
         self,
@@ -102,6 +107,8 @@ class AlphaGoControl(BaseAlgorithm):
         prior_handover: int = 0,
         bc_steps: int = 0,
         search_kwargs: dict[str, Any] | None = None,
+        ray_actors: int = 0,
+        ray_address: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         tensorboard_log: str | None = None,
         verbose: int = 0,
@@ -111,7 +118,7 @@ class AlphaGoControl(BaseAlgorithm):
     ):
         counts = {"batch_size": batch_size, "buffer_size": buffer_size, "n_workers": n_workers, "episode_steps": episode_steps}
         amounts = {"n_epochs": n_epochs, "bc_steps": bc_steps, "prior_handover": prior_handover, "ent_coef": ent_coef}
-        amounts |= {"vf_coef": vf_coef, "l2_coef": l2_coef}
+        amounts |= {"vf_coef": vf_coef, "l2_coef": l2_coef, "ray_actors": ray_actors}
         for bound, values in ((1, counts), (0, amounts)):
             for name, value in values.items():
                 if value < bound:
@@ -152,6 +159,8 @@ class AlphaGoControl(BaseAlgorithm):
         self.prior_handover = prior_handover
         self.bc_steps = bc_steps
         self.search_kwargs = dict(search_kwargs or {})
+        self.ray_actors = ray_actors
+        self.ray_address = ray_address
         self.iterations = 0
         self.model_rows = 0  # simulator rows spent on training, the search's included
         self.search_config()  # check the settings now, not at the first learn()
@@ -186,6 +195,7 @@ class AlphaGoControl(BaseAlgorithm):
         self.rng = np.random.default_rng(self.seed)
         self.replay_buffer: ReplayBuffer | None = None
         self._search: GuidedMCTS | None = None
+        self._ray: RayCollector | None = None
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer"], []  # Adam's moments too, so that a continued run trains on as one would
@@ -198,7 +208,8 @@ class AlphaGoControl(BaseAlgorithm):
         super().set_parameters(load_path_or_dict, exact_match, device)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "rng", "_search"]  # SB3's list has replay_buffer
+        # SB3's list has replay_buffer; where the search runs is the run's choice, not the model's (see execution)
+        return [*super()._excluded_save_params(), "rng", "_search", "_ray", *self.execution]
 
     def save_replay_buffer(self, path: str | Path) -> None:
         """Pickle the buffer of searched states, as SB3's off-policy learners save theirs (for checkpoints).
@@ -216,14 +227,10 @@ class AlphaGoControl(BaseAlgorithm):
 
     # The policy as plain numpy functions, for the search.
     def policy_mean(self, obs: np.ndarray) -> np.ndarray:
-        with th.no_grad():
-            actions = self.policy._predict(th.as_tensor(obs, device=self.device), deterministic=True)
-        return actions.cpu().numpy().reshape(len(obs)).astype(np.float64)
+        return policy_mean(self.policy, obs)
 
     def policy_value(self, obs: np.ndarray) -> np.ndarray:
-        with th.no_grad():
-            values = self.policy.predict_values(th.as_tensor(obs, device=self.device))
-        return values.cpu().numpy().reshape(len(obs)).astype(np.float64)
+        return policy_value(self.policy, obs)
 
     def _sources(self) -> tuple[PhysicsModel, SegmentPool]:
         if self.env is None:
@@ -310,39 +317,52 @@ class AlphaGoControl(BaseAlgorithm):
         callback.on_training_start(locals(), globals())
         if self.bc_steps and self.num_timesteps == 0:
             self.logger.record("train/bc_loss", self.behaviour_clone(model, pool, self.bc_steps))
-        while self.num_timesteps < total_timesteps:
-            if not self._collect(model, pool, callback, total_timesteps):
-                break
-            self.iterations += 1
-            self.train()
-            if log_interval and self.iterations % log_interval == 0:
-                self._dump_logs()
+        try:
+            while self.num_timesteps < total_timesteps:
+                if not self._collect(model, pool, callback, total_timesteps):
+                    break
+                self.iterations += 1
+                self.train()
+                if log_interval and self.iterations % log_interval == 0:
+                    self._dump_logs()
+        finally:
+            if self._ray is not None:  # the actors go with the learn() call, leaving the cluster's CPUs free
+                self._ray.shutdown()
+                self._ray = None
         callback.on_training_end()
         return self
 
     def _collect(self, model: PhysicsModel, pool: SegmentPool, callback, total_timesteps: int) -> bool:
         """One iteration of search over fresh segments; False when a callback asks to stop."""
         callback.on_rollout_start()  # before the segments are drawn, so a checkpoint saved here resumes exactly
-        search = self._make_search()
         rows_before = model.rows
-        task = ControlTask.start(model, pool.sample(self.rng, self.n_workers))
-        returns = np.zeros(len(task))
-        for _ in range(self.episode_steps):
-            batch, rewards = search_step(task, search)
+        segments = pool.sample(self.rng, self.n_workers * max(1, self.ray_actors))
+        steps = min(self.episode_steps, -(-(total_timesteps - self.num_timesteps) // len(segments)))  # the budget's end
+        if self.ray_actors:
+            episode, rows = self._ray_collector(model).episode(self.search_config(), self.policy, segments, steps)
+            self.model_rows += rows  # spent by the actors, before any callback runs
+        else:
+            episode = search_episode(model, segments, self._make_search(), steps)
+        returns = np.zeros(len(segments))
+        for batch, rewards in episode:
             self.replay_buffer.add(batch)
             returns += rewards
-            self.num_timesteps += len(task)
+            self.num_timesteps += len(segments)
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
             callback.update_locals(locals())
             if not callback.on_step():
                 self.model_rows += model.rows - rows_before
                 return False
-            if task.done or self.num_timesteps >= total_timesteps:
-                break
         self.model_rows += model.rows - rows_before
         self.ep_info_buffer.extend({"r": float(r), "l": self.episode_steps} for r in returns)
         callback.on_rollout_end()
         return True
+
+    def _ray_collector(self, model: PhysicsModel) -> RayCollector:
+        """The Ray actors, started at the first search on Ray and kept until ``learn()`` returns."""
+        if self._ray is None:
+            self._ray = RayCollector(model.path, self.ray_actors, self.ray_address, self.search_config())
+        return self._ray
 
     def _dump_logs(self) -> None:
         self.logger.record("time/iterations", self.iterations, exclude="tensorboard")

@@ -1,10 +1,15 @@
 """The search as a data collector: episodes of guided MCTS over a batch of segments, stored as distillation targets."""
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+import torch as th
+from stable_baselines3.common.policies import ActorCriticPolicy
 
 from sb3_agc.envs.task import ControlTask
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.segments import Segment
 
 
 @dataclass
@@ -71,3 +76,28 @@ def search_step(task: ControlTask, search) -> tuple[SearchBatch, np.ndarray]:
         result.value.astype(np.float32),
     )
     return batch, task.step(result.action)
+
+
+Steps = Iterator[tuple[SearchBatch, np.ndarray]]
+
+
+def search_episode(model: PhysicsModel, segments: list[Segment], search, steps: int) -> Steps:
+    """``steps`` control steps of search over ``segments`` from their first control step, one :func:`search_step`
+    (the distillation targets and the rewards) at a time."""
+    task = ControlTask.start(model, segments)
+    for _ in range(steps):
+        yield search_step(task, search)
+
+
+def policy_mean(policy: ActorCriticPolicy, obs: np.ndarray) -> np.ndarray:
+    """The policy's deterministic action for each observation, as a flat float64 array (for the search)."""
+    with th.no_grad():
+        actions = policy._predict(th.as_tensor(obs, device=policy.device), deterministic=True)
+    return actions.cpu().numpy().reshape(len(obs)).astype(np.float64)
+
+
+def policy_value(policy: ActorCriticPolicy, obs: np.ndarray) -> np.ndarray:
+    """The policy's value estimate for each observation, as a flat float64 array (for the search)."""
+    with th.no_grad():
+        values = policy.predict_values(th.as_tensor(obs, device=policy.device))
+    return values.cpu().numpy().reshape(len(obs)).astype(np.float64)

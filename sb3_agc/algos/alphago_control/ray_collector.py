@@ -1,0 +1,95 @@
+"""The collector on Ray: each actor searches its own segments with its own model session and returns the episode's
+distillation batches to the learner, which trains on them exactly as on locally searched ones."""
+
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+from sb3_agc.actors import ActorPool, cluster_gpus, connect
+from sb3_agc.algos.alphago_control.collector import SearchBatch, policy_mean, policy_value, search_episode
+from sb3_agc.search import GuidedMCTS, SearchConfig
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.segments import Segment
+
+Episode = list[tuple[SearchBatch, np.ndarray]]  # one (distillation batch, rewards) per control step
+
+
+def snapshot(policy: ActorCriticPolicy) -> dict:
+    """What an actor needs to rebuild ``policy`` on its CPU: SB3's constructor parameters and the weights."""
+    state = {k: v.detach().cpu() for k, v in policy.state_dict().items()}
+    return {"class": type(policy), "data": policy._get_constructor_parameters(), "state": state}
+
+
+def rebuild(policy: dict) -> ActorCriticPolicy:
+    """The policy of a :func:`snapshot`."""
+    net = policy["class"](**policy["data"])
+    net.load_state_dict(policy["state"])
+    net.set_training_mode(False)
+    return net
+
+
+class SearchWorker:
+    """A Ray actor's state: its own model session (onnxruntime; the search's torch twin, where configured, is built
+    from it on the actor's device).
+
+    :param model_path: ``tinyphysics.onnx``, where the actor's node reads it
+    :param threads: onnxruntime threads (the CPUs the actor reserved)
+    """
+
+    def __init__(self, model_path: Path, threads: int):
+        self.model = PhysicsModel(model_path, threads)
+
+    def episode(self, config: SearchConfig, policy: dict, segments: list[Segment], steps: int) -> tuple[Episode, int]:
+        """The local collector's episode (:func:`search_episode`) over ``segments``, with the learner's policy.
+
+        :return: the episode's steps and the model rows they cost
+        """
+        net = rebuild(policy)
+        search = GuidedMCTS(config, policy=partial(policy_mean, net), value=partial(policy_value, net))
+        before = self.model.rows
+        return list(search_episode(self.model, segments, search, steps)), self.model.rows - before
+
+
+def merge(episodes: list[Episode]) -> Episode:
+    """The actors' episodes as one: each step's batches and rewards concatenated in the actors' order, so the learner
+    sees the rows as a local search over all the segments would give them."""
+    steps = []
+    for parts in zip(*episodes, strict=True):
+        fields = [np.concatenate([getattr(batch, f) for batch, _ in parts]) for f in ("obs", "actions", "target", "value")]
+        steps.append((SearchBatch(*fields), np.concatenate([rewards for _, rewards in parts])))
+    return steps
+
+
+class RayCollector:
+    """Ray actors that search ``n_workers`` segments each per iteration.
+
+    :param model_path: ``tinyphysics.onnx``
+    :param actors: how many actors
+    :param address: the cluster (default: ``RAY_ADDRESS``, else a new local one)
+    :param config: the search, whose torch backend (if set) gets the cluster's GPUs
+    """
+
+    def __init__(self, model_path: Path, actors: int, address: str | None, config: SearchConfig):
+        connect(address)
+        gpus = cluster_gpus() / actors if config.backend == "torch" else 0.0
+        self.pool = ActorPool(SearchWorker, (Path(model_path).resolve(), 1), actors, num_gpus=gpus)
+
+    def episode(
+        self, config: SearchConfig, policy: ActorCriticPolicy, segments: list[Segment], steps: int
+    ) -> tuple[Episode, int]:
+        """Search ``segments``, split evenly over the actors in order, for ``steps`` control steps.
+
+        An actor that dies costs only its part, searched again by a fresh actor with the same result.
+
+        :return: the merged episode and the model rows it cost
+        """
+        share = -(-len(segments) // len(self.pool))
+        parts = [segments[i : i + share] for i in range(0, len(segments), share)]
+        shipped = self.pool.ray.put(snapshot(policy))  # once for all the actors
+        found = dict(self.pool.map("episode", [(config, shipped, part, steps) for part in parts]))
+        return merge([found[i][0] for i in range(len(parts))]), sum(found[i][1] for i in range(len(parts)))
+
+    def shutdown(self) -> None:
+        self.pool.shutdown()

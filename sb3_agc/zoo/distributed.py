@@ -1,0 +1,85 @@
+"""Evaluation sharded over Ray actors: each actor holds its own model session and runs the local evaluation on its
+shards, so every segment's costs are the local run's, bit for bit (each segment keeps its own seeded stream)."""
+
+from collections.abc import Callable
+from pathlib import Path
+
+from sb3_agc.actors import ActorPool, cluster_cpus, cluster_gpus, connect
+from sb3_agc.search import SearchConfig
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import batches, evaluate
+from sb3_agc.sim.segments import Segment
+from sb3_agc.zoo.evaluation import make_factory
+
+
+class EvalWorker:
+    """A Ray actor's state: one model session and the controller factory, built once and used for every shard.
+
+    :param model_path: ``tinyphysics.onnx``, where the actor's node reads it
+    :param spec: what to evaluate, as :func:`~sb3_agc.zoo.evaluation.make_factory` takes it
+    :param settings: search settings
+    :param algo: a ``.zip``'s algorithm
+    :param search: with a ``.zip``, plan around it
+    :param threads: onnxruntime threads (the CPUs the actor reserved)
+    """
+
+    def __init__(self, model_path: Path, spec: str, settings: dict, algo: str | None, search: bool, threads: int):
+        self.physics = PhysicsModel(model_path, threads)
+        self.factory = make_factory(spec, settings, algo, search)
+
+    def evaluate(self, segments: list[Path | Segment]) -> tuple[list[dict], dict[str, int]]:
+        """The local evaluation of one shard, in one batch.
+
+        :return: the per-segment results and the model calls and rows they cost
+        """
+        before = self.physics.stats()
+        results = evaluate(self.physics, segments, self.factory, batch_size=len(segments))
+        return results, {k: v - before[k] for k, v in self.physics.stats().items()}
+
+
+def evaluate_on_ray(
+    model_path: Path,
+    segments: list[Path | Segment],
+    spec: str,
+    settings: dict,
+    algo: str | None = None,
+    search: bool = False,
+    config: SearchConfig | None = None,
+    batch_size: int = 256,
+    actors: int | None = None,
+    address: str | None = None,
+    on_batch: Callable[[list[dict]], None] | None = None,
+) -> tuple[list[dict], dict[str, int]]:
+    """The costs of ``spec`` on ``segments``, sharded over Ray actors.
+
+    A shard holds up to ``batch_size`` segments (fewer, so that every actor gets one, when there are few), the
+    batch that keeps the model at its batched rate. An actor that dies costs only its shard, re-run on a fresh actor.
+    Paths (model, data, controller or ``.zip`` files) must be readable by the workers where the driver reads them, as
+    on one machine or a shared filesystem.
+
+    :param config: the search ``spec`` plans with, if any; a torch-backend search gets the cluster's GPUs
+    :param actors: how many actors (default: one per CPU of the cluster)
+    :param address: the cluster (default: ``RAY_ADDRESS``, else a new local one)
+    :param on_batch: called with each finished shard's results, in the order they finish
+    :return: one result per segment in the order of ``segments``, and the model calls and rows spent
+    """
+    totals = {"model_calls": 0, "model_rows": 0}
+    if not segments:
+        return [], totals
+    connect(address)
+    actors = min(actors or cluster_cpus(), max(1, len(segments)))
+    size = max(1, min(batch_size, -(-len(segments) // actors)))
+    shards = list(batches([s.resolve() if isinstance(s, Path) else s for s in segments], size))
+    spec = str(Path(spec).resolve()) if Path(spec).is_file() else spec  # the workers may not share the driver's cwd
+    gpus = cluster_gpus() / actors if config is not None and config.backend == "torch" else 0.0
+    pool = ActorPool(EvalWorker, (Path(model_path).resolve(), spec, settings, algo, search, 1), actors, num_gpus=gpus)
+    found: dict[int, list[dict]] = {}
+    try:
+        for index, (results, counts) in pool.map("evaluate", [(shard,) for shard in shards]):
+            found[index] = results
+            totals = {k: totals[k] + counts[k] for k in totals}
+            if on_batch is not None:
+                on_batch(results)
+    finally:
+        pool.shutdown()
+    return [r for index in range(len(shards)) for r in found[index]], totals
