@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch as th
 from agc_zoo.main import app
+from stable_baselines3.common.callbacks import BaseCallback
 from typer.testing import CliRunner
 
 from sb3_agc.algos import AlphaGoControl
@@ -128,17 +129,34 @@ def test_a_killed_driver_resumes(cluster, tmp_path):
     assert sorted(r["name"] for r in lines(log)[1:]) == [r["name"] for r in full["segments"]]
 
 
-def weights(**kwargs) -> np.ndarray:
+class KillAnActor(BaseCallback):
+    """Kills the first search actor before the second iteration's search, as a lost node would."""
+
+    def _on_rollout_start(self) -> None:
+        if self.model.iterations == 1:
+            self.pool = self.model._ray.pool
+            self.pool.ray.kill(self.pool.actors[0])
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def weights(callback=None, **kwargs) -> tuple[np.ndarray, AlphaGoControl]:
     model = AlphaGoControl("ResidualPolicy", TinyPhysicsVecEnv(1, seed=0), seed=0, **{**SEARCH, **kwargs})
-    model.learn(8)  # two iterations of search and distillation
+    model.learn(8, callback=callback)  # two iterations of search and distillation
     assert model.num_timesteps == 8 and model.model_rows > 0
-    return th.cat([p.detach().flatten() for p in model.policy.parameters()]).numpy()
+    return th.cat([p.detach().flatten() for p in model.policy.parameters()]).numpy(), model
 
 
 def test_the_collector_on_ray_learns_the_same_weights(cluster):
-    assert np.array_equal(weights(ray_actors=1), weights())  # one actor: the local run's weights
-    two = weights(ray_actors=2, n_workers=1)
-    assert np.array_equal(two, weights(ray_actors=2, n_workers=1))  # same seed, same actor count: same weights
+    local, local_model = weights()
+    one, one_model = weights(ray_actors=1)
+    assert np.array_equal(one, local) and one_model.model_rows == local_model.model_rows  # one actor: the local run's
+    two, _ = weights(ray_actors=2, n_workers=1)
+    kill = KillAnActor()
+    again, _ = weights(kill, ray_actors=2, n_workers=1)  # an actor lost: its part is searched again
+    assert kill.pool.restarts == 1
+    assert np.array_equal(two, again)  # same seed, same actor count: same weights
 
 
 def test_without_ray_a_one_line_error(monkeypatch, tmp_path):

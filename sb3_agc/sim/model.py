@@ -48,5 +48,14 @@ class PhysicsModel:
         self.rows += len(states)
         return self.session.run(None, {"states": states, "tokens": tokens})[0][:, -1]
 
+    def count(self, model_calls: int, model_rows: int) -> None:
+        """Count calls and rows that another session spent on this one's behalf (a Ray actor's search, say).
+
+        :param model_calls: the calls, as :meth:`stats` names them
+        :param model_rows: the rows
+        """
+        self.calls += model_calls
+        self.rows += model_rows
+
     def stats(self) -> dict[str, int]:
         return {"model_calls": self.calls, "model_rows": self.rows}

@@ -37,6 +37,51 @@ class EvalWorker:
         return results, {k: v - before[k] for k, v in self.physics.stats().items()}
 
 
+def eval_actors(
+    model_path: Path,
+    spec: str,
+    settings: dict,
+    algo: str | None = None,
+    search: bool = False,
+    config: SearchConfig | None = None,
+    actors: int = 1,
+) -> ActorPool:
+    """``actors`` :class:`EvalWorker` actors on the connected cluster, each reserving one CPU; a torch-backend search
+    shares the cluster's GPUs among them. Paths (model, controller or ``.zip`` files) must be readable by the workers
+    where the driver reads them, as on one machine or a shared filesystem.
+
+    :param config: the search ``spec`` plans with, if any
+    """
+    spec = str(Path(spec).resolve()) if Path(spec).is_file() else spec  # the workers may not share the driver's cwd
+    gpus = cluster_gpus() / actors if config is not None and config.backend == "torch" else 0.0
+    return ActorPool(EvalWorker, (Path(model_path).resolve(), spec, settings, algo, search, 1), actors, num_gpus=gpus)
+
+
+def run_shards(
+    pool: ActorPool,
+    segments: list[Path | Segment],
+    batch_size: int = 256,
+    on_batch: Callable[[list[dict]], None] | None = None,
+) -> tuple[list[dict], dict[str, int]]:
+    """The costs of the pool's controller on ``segments``, in shards of up to ``batch_size`` segments (fewer, so that
+    every actor gets one, when there are few): the batch that keeps the model at its batched rate. An actor that
+    dies costs only its shard, re-run on a fresh actor.
+
+    :param on_batch: called with each finished shard's results, in the order they finish
+    :return: one result per segment in the order of ``segments``, and the model calls and rows spent
+    """
+    size = max(1, min(batch_size, -(-len(segments) // len(pool))))
+    shards = list(batches([s.resolve() if isinstance(s, Path) else s for s in segments], size))
+    found: dict[int, list[dict]] = {}
+    totals = {"model_calls": 0, "model_rows": 0}
+    for index, (results, counts) in pool.map("evaluate", [(shard,) for shard in shards]):
+        found[index] = results
+        totals = {k: totals[k] + counts[k] for k in totals}
+        if on_batch is not None:
+            on_batch(results)
+    return [r for index in range(len(shards)) for r in found[index]], totals
+
+
 def evaluate_on_ray(
     model_path: Path,
     segments: list[Path | Segment],
@@ -50,36 +95,19 @@ def evaluate_on_ray(
     address: str | None = None,
     on_batch: Callable[[list[dict]], None] | None = None,
 ) -> tuple[list[dict], dict[str, int]]:
-    """The costs of ``spec`` on ``segments``, sharded over Ray actors.
+    """The costs of ``spec`` on ``segments``, sharded over Ray actors (:func:`eval_actors`, :func:`run_shards`) that
+    are ended when it returns.
 
-    A shard holds up to ``batch_size`` segments (fewer, so that every actor gets one, when there are few), the
-    batch that keeps the model at its batched rate. An actor that dies costs only its shard, re-run on a fresh actor.
-    Paths (model, data, controller or ``.zip`` files) must be readable by the workers where the driver reads them, as
-    on one machine or a shared filesystem.
-
-    :param config: the search ``spec`` plans with, if any; a torch-backend search gets the cluster's GPUs
-    :param actors: how many actors (default: one per CPU of the cluster)
+    :param config: the search ``spec`` plans with, if any
+    :param actors: how many actors (default: one per CPU of the cluster, at most one per segment)
     :param address: the cluster (default: ``RAY_ADDRESS``, else a new local one)
-    :param on_batch: called with each finished shard's results, in the order they finish
     :return: one result per segment in the order of ``segments``, and the model calls and rows spent
     """
-    totals = {"model_calls": 0, "model_rows": 0}
     if not segments:
-        return [], totals
+        return [], {"model_calls": 0, "model_rows": 0}
     connect(address)
-    actors = min(actors or cluster_cpus(), max(1, len(segments)))
-    size = max(1, min(batch_size, -(-len(segments) // actors)))
-    shards = list(batches([s.resolve() if isinstance(s, Path) else s for s in segments], size))
-    spec = str(Path(spec).resolve()) if Path(spec).is_file() else spec  # the workers may not share the driver's cwd
-    gpus = cluster_gpus() / actors if config is not None and config.backend == "torch" else 0.0
-    pool = ActorPool(EvalWorker, (Path(model_path).resolve(), spec, settings, algo, search, 1), actors, num_gpus=gpus)
-    found: dict[int, list[dict]] = {}
+    pool = eval_actors(model_path, spec, settings, algo, search, config, min(actors or cluster_cpus(), len(segments)))
     try:
-        for index, (results, counts) in pool.map("evaluate", [(shard,) for shard in shards]):
-            found[index] = results
-            totals = {k: totals[k] + counts[k] for k in totals}
-            if on_batch is not None:
-                on_batch(results)
+        return run_shards(pool, segments, batch_size, on_batch)
     finally:
         pool.shutdown()
-    return [r for index in range(len(shards)) for r in found[index]], totals

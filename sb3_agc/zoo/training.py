@@ -214,7 +214,8 @@ class Run:
         n_eval = min(len(self.eval_segments), 16)
         eval_env = VecMonitor(TinyPhysicsVecEnv(n_eval, model=eval_physics, seed=self.seed + 1, segments=self.eval_segments))
         eval_freq = int(self.hyperparams.get("eval_freq", max(1, self.n_timesteps // 5)))
-        steps_per_call = getattr(self.model, "n_workers", n_envs)  # env steps between two callback calls
+        # env steps between two callback calls: a search learner's n_workers segments, on each of its Ray actors
+        steps_per_call = getattr(self.model, "n_workers", n_envs) * max(1, getattr(self.model, "ray_actors", 0))
         self.callbacks.append(
             EvalCallback(
                 eval_env,

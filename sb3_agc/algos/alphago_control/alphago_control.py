@@ -339,8 +339,8 @@ class AlphaGoControl(BaseAlgorithm):
         segments = pool.sample(self.rng, self.n_workers * max(1, self.ray_actors))
         steps = min(self.episode_steps, -(-(total_timesteps - self.num_timesteps) // len(segments)))  # the budget's end
         if self.ray_actors:
-            episode, rows = self._ray_collector(model).episode(self.search_config(), self.policy, segments, steps)
-            self.model_rows += rows  # spent by the actors, before any callback runs
+            episode, spent = self._ray_collector(model).episode(self.search_config(), self.policy, segments, steps)
+            model.count(**spent)  # the actors' rows count as the learner's model's, as its callbacks and budgets read it
         else:
             episode = search_episode(model, segments, self._make_search(), steps)
         returns = np.zeros(len(segments))

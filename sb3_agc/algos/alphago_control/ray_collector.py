@@ -41,15 +41,16 @@ class SearchWorker:
     def __init__(self, model_path: Path, threads: int):
         self.model = PhysicsModel(model_path, threads)
 
-    def episode(self, config: SearchConfig, policy: dict, segments: list[Segment], steps: int) -> tuple[Episode, int]:
+    def episode(self, config: SearchConfig, policy: dict, segments: list[Segment], steps: int) -> tuple[Episode, dict]:
         """The local collector's episode (:func:`search_episode`) over ``segments``, with the learner's policy.
 
-        :return: the episode's steps and the model rows they cost
+        :return: the episode's steps and the model calls and rows they cost
         """
         net = rebuild(policy)
         search = GuidedMCTS(config, policy=partial(policy_mean, net), value=partial(policy_value, net))
-        before = self.model.rows
-        return list(search_episode(self.model, segments, search, steps)), self.model.rows - before
+        before = self.model.stats()
+        episode = list(search_episode(self.model, segments, search, steps))
+        return episode, {k: v - before[k] for k, v in self.model.stats().items()}
 
 
 def merge(episodes: list[Episode]) -> Episode:
@@ -78,18 +79,19 @@ class RayCollector:
 
     def episode(
         self, config: SearchConfig, policy: ActorCriticPolicy, segments: list[Segment], steps: int
-    ) -> tuple[Episode, int]:
+    ) -> tuple[Episode, dict[str, int]]:
         """Search ``segments``, split evenly over the actors in order, for ``steps`` control steps.
 
         An actor that dies costs only its part, searched again by a fresh actor with the same result.
 
-        :return: the merged episode and the model rows it cost
+        :return: the merged episode and the model calls and rows it cost
         """
         share = -(-len(segments) // len(self.pool))
         parts = [segments[i : i + share] for i in range(0, len(segments), share)]
         shipped = self.pool.ray.put(snapshot(policy))  # once for all the actors
         found = dict(self.pool.map("episode", [(config, shipped, part, steps) for part in parts]))
-        return merge([found[i][0] for i in range(len(parts))]), sum(found[i][1] for i in range(len(parts)))
+        spent = {k: sum(found[i][1][k] for i in found) for k in ("model_calls", "model_rows")}
+        return merge([found[i][0] for i in range(len(parts))]), spent
 
     def shutdown(self) -> None:
         self.pool.shutdown()
