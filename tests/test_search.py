@@ -6,6 +6,7 @@ import pytest
 from sb3_agc.envs.task import ControlTask
 from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS, GuidedMCTS, Planner, SearchConfig, preset
+from sb3_agc.search.mcts import gauss_newton_step
 from sb3_agc.search.tree import Trees, widen_limit
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.sim.segments import read_segment
@@ -184,9 +185,46 @@ def test_penalties_lower_every_childs_q_in_proportion_to_their_weight(task, pena
     np.testing.assert_allclose(q[0.0] - q[2.0], 2 * drop, rtol=1e-9)
 
 
-def test_a_root_searches_the_same_alone_or_beside_others(model, segment_files):
+def test_residuals_square_sum_to_minus_each_childs_return(task):
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=4, gauss_newton=True)
+    search = GuidedMCTS(config)
+    result = search.search(task)
+    assert (result.visits == 1).all()  # one child per simulation: each Q is one return
+    np.testing.assert_allclose((search.residuals[:, 1:9] ** 2).sum(axis=2), -result.q, rtol=1e-12, atol=1e-12)
+
+
+def test_gauss_newton_step_minimises_an_exactly_linear_model():
+    rng = np.random.default_rng(0)
+    g, r0 = rng.normal(size=(3, 12, 4)), rng.normal(size=(3, 12))
+    coords = rng.normal(size=(3, 7, 4))
+    coords[np.arange(3), [0, 2, 5]] = 0  # each root's reference child
+    residuals = r0[:, None] + np.einsum("rjk,rmk->rmj", g, coords)
+    seen = np.ones((3, 7), dtype=bool)
+    step = gauss_newton_step(coords, residuals, seen, np.array([0, 2, 5]), damping=0.0)
+    expected = np.stack([np.linalg.lstsq(g[i], -r0[i], rcond=None)[0] for i in range(3)])
+    np.testing.assert_allclose(step, expected, rtol=1e-6, atol=1e-8)
+    seen[:, 3:] = False  # four children cannot fit four knots: no step
+    assert (gauss_newton_step(coords, residuals, seen, np.array([0, 2, 0]), damping=0.0) == 0).all()
+
+
+def test_gauss_newton_offers_its_plans_first_in_later_waves(task):
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=4, gauss_newton=True)
+    search = GuidedMCTS(config)
+    search.search(task)
+    newton, half = search.plans[:, 5], search.plans[:, 6]  # the second wave's first two children
+    first_wave = search.plans[:, 1:5]
+    assert not np.isclose(newton[:, None], first_wave).all(axis=2).any()  # a new plan, not a copy of a child
+    q = -(search.residuals[:, 1:5] ** 2).sum(axis=2)
+    best = first_wave[np.arange(len(first_wave)), np.argmax(q, axis=1)]
+    np.testing.assert_allclose(half, (newton + best) / 2)
+    with pytest.raises(AGCError, match="gauss_newton needs"):
+        preset("guided-mcts", transitions="sample", gauss_newton=True)
+
+
+@pytest.mark.parametrize("newton", [False, True])
+def test_a_root_searches_the_same_alone_or_beside_others(model, segment_files, newton):
     segments = [read_segment(f) for f in segment_files[:3]]
-    config = preset("guided-mcts", plan=3, simulations=6, wave=3, horizon=3, recentre=True)
+    config = preset("guided-mcts", plan=3, simulations=6, wave=3, horizon=3, recentre=True, gauss_newton=newton)
     results = []
     for group in (segments, segments[1:2]):
         task = ControlTask.start(model, group)

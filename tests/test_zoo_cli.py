@@ -221,6 +221,23 @@ def test_plots(trained, tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 
 
+def test_trained_planner_export_scores_as_the_search_around_the_model(trained, tmp_path):
+    """``MODEL.zip --search`` as a challenge controller: the search around the policy, its prior saved beside it."""
+    agc = str(trained / "logs" / "alphagocontrol" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip")
+    sets = [arg for s in ["plan=3", "simulations=4", "wave=2", "horizon=2", "gauss_newton=true"] for arg in ("--set", s)]
+    folder = tmp_path / "controllers"
+    result = runner.invoke(app, ["export", agc, "--search", "--format", "challenge", "--out", str(folder), *sets])
+    assert result.exit_code == 0, result.output
+    assert (folder / "alphagocontrol_search_prior.zip").is_file() and (folder / "tinyphysics.onnx").is_file()
+    costs = []
+    for spec in ([str(folder / "alphagocontrol_search.py")], [agc, "--search", *sets]):
+        out = tmp_path / f"{len(costs)}.json"
+        result = runner.invoke(app, ["eval", *spec, "--num-segs", "1", "--json", str(out)], catch_exceptions=False)
+        assert result.exit_code == 0, result.output
+        costs.append([s["total_cost"] for s in json.loads(out.read_text())["segments"]])
+    np.testing.assert_allclose(costs[0], costs[1], rtol=1e-9)
+
+
 def test_planner_export_searches_inside_update_and_scores_as_the_batched_planner(tmp_path):
     """The planner as a challenge controller plans from update()'s arguments alone, and gets the batched planner's
     costs (which are honest: its branches hold the controller's own warm-up outputs, not the logged steers)."""

@@ -60,6 +60,12 @@ class SearchConfig:
     :param recentre: after each wave, the next wave's plans are drawn around the softmax(Q / tau)-weighted mean plan
         of the root's children so far, with sigma times ``sigma_decay`` (MPPI-style refinement inside one control step)
     :param sigma_decay: the factor on sigma per wave with ``recentre``
+    :param gauss_newton: after each wave, fit per root a linear model of its children's residuals (the square roots of
+        their discounted step costs, whose squares sum to minus the return) over their plans' knot coordinates around
+        the best child, and offer the damped Gauss-Newton plan of that model, at full and half step, as the next
+        wave's first children; the next wave's draws centre on it (with ``recentre``). Needs plans and exact
+        expected-value returns (``transitions=expected``, ``expected_cost``)
+    :param damping: the Levenberg-Marquardt damping of ``gauss_newton``, relative to the model's curvature
     :param smooth_cost: a penalty, in cost units, on each simulated step's squared steer change
     :param variance_cost: a penalty, in cost units, on the variance of each simulated step's predicted lateral
         acceleration under the token distribution
@@ -98,6 +104,8 @@ class SearchConfig:
     knots: int = 3
     recentre: bool = False
     sigma_decay: float = 0.5
+    gauss_newton: bool = False
+    damping: float = 0.1
     smooth_cost: float = 0.0
     variance_cost: float = 0.0
     choose: str = "q"
@@ -132,6 +140,11 @@ class SearchConfig:
             (self.plan >= 0 and self.knots >= 1, "plan must be at least 0 and knots at least 1"),
             (self.plan == 0 or (self.guided_tree and self.prior != "uniform"), "plans need guided_tree and a prior"),
             (0 < self.sigma_decay <= 1, "sigma_decay must be in (0, 1]"),
+            (
+                not self.gauss_newton or (self.plan > 0 and self.transitions == "expected" and self.expected_cost),
+                "gauss_newton needs plans, transitions=expected and expected_cost",
+            ),
+            (self.damping >= 0, "damping must be at least 0"),
             (self.smooth_cost >= 0 and self.variance_cost >= 0, "smooth_cost and variance_cost must be at least 0"),
         ]
         for ok, message in checks:

@@ -14,7 +14,8 @@ from sb3_agc.envs.task import ControlTask
 from sb3_agc.errors import AGCError
 from sb3_agc.search.config import SearchConfig
 from sb3_agc.search.tree import Trees
-from sb3_agc.sim.constants import STEER_RANGE
+from sb3_agc.sim.batch import JERK_WEIGHT, LATACCEL_WEIGHT, BatchSim
+from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX, STEER_RANGE
 from sb3_agc.sim.twin import twin_of
 
 PolicyFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> mean actions [rows]
@@ -64,6 +65,35 @@ def quadratic_peak(actions: np.ndarray, q: np.ndarray, visits: np.ndarray, fallb
     return fallback + np.where(concave, np.clip(peak, lo, hi), 0.0)
 
 
+def gauss_newton_step(
+    coords: np.ndarray, residuals: np.ndarray, seen: np.ndarray, ref: np.ndarray, damping: float
+) -> np.ndarray:
+    """Per root, the damped Gauss-Newton step from its reference child on a linear model of the children's residuals.
+
+    The model ``r(c) = r_ref + G c`` is fitted by least squares to the seen children's residual differences; the step
+    minimises ``|r_ref + G theta|^2`` with Levenberg-Marquardt damping ``damping * diag(G'G)``.
+
+    :param coords: each child's coordinates relative to the reference child, ``[roots, M, K]``
+    :param residuals: each child's residual vector, ``[roots, M, R]``
+    :param seen: which children have been simulated, ``[roots, M]``
+    :param ref: the reference child of each root, ``[roots]``
+    :param damping: the relative damping
+    :return: the steps ``[roots, K]`` (zero where fewer than K + 1 children were seen)
+    """
+    rows = np.arange(len(coords))
+    r_ref = residuals[rows, ref]
+    w = seen[..., None].astype(np.float64)
+    c, dr = coords * w, (residuals - r_ref[:, None]) * w
+    k = coords.shape[2]
+    ridge = 1e-9 * (1 + np.einsum("rmk,rmk->r", c, c))[:, None, None] * np.eye(k)
+    g = np.linalg.solve(c.transpose(0, 2, 1) @ c + ridge, c.transpose(0, 2, 1) @ dr).transpose(0, 2, 1)  # [roots, R, K]
+    gtg = g.transpose(0, 2, 1) @ g
+    curvature = np.einsum("rkk->rk", gtg)
+    lhs = gtg + damping * curvature[:, :, None] * np.eye(k) + 1e-12 * (1 + curvature.max(1))[:, None, None] * np.eye(k)
+    step = -np.linalg.solve(lhs, np.einsum("rjk,rj->rk", g, r_ref)[..., None])[..., 0]
+    return np.where((seen.sum(axis=1) > k)[:, None], step, 0.0)
+
+
 class GuidedMCTS:
     """The search; :class:`~sb3_agc.search.config.SearchConfig` says which variant.
 
@@ -84,6 +114,7 @@ class GuidedMCTS:
         self.roots = 1  # the roots of the search in progress
         self.previous: np.ndarray | None = None  # per root, the last played plan shifted by a step (warm_start)
         self.plans = np.zeros((0, 0, 1))  # per root and node, the offsets from the prior that the node plays
+        self.residuals = np.zeros((0, 0, 0))  # per root and node, a root child's residuals (``gauss_newton``)
 
     def _draw(self, method: str, shape: tuple[int, ...], *args) -> np.ndarray:
         """Random draws of ``shape`` whose first axis holds the roots' rows in equal, root-major blocks: one block is
@@ -128,11 +159,20 @@ class GuidedMCTS:
             self.previous = np.zeros((roots, length))
         centre = self.previous if cfg.warm_start else np.zeros((roots, length))
         self.plans = np.zeros((*trees.action.shape, length))  # each node's offsets from the prior
+        self.residuals = np.zeros((*trees.action.shape, 4 * levels if cfg.gauss_newton else 0))
         sigma = cfg.sigma
+        fixed = ([np.zeros_like(centre)] if cfg.include_prior else []) + ([centre] if cfg.warm_start else [])
         for start in range(0, cfg.simulations, cfg.wave):
-            self._wave(task, trees, min(cfg.wave, cfg.simulations - start), tree_levels, levels, noise, prior, centre, sigma)
+            width = min(cfg.wave, cfg.simulations - start)
+            self._wave(task, trees, width, tree_levels, levels, noise, prior, centre, sigma, fixed)
+            fixed = fixed[width:]  # those a narrow wave had no slot for come first in the next
+            if cfg.gauss_newton and start + width < cfg.simulations:  # plans for the next wave
+                centre = self._newton_plan(trees, sigma)
+                fixed += [centre, (centre + self.plans[trees.trees, self._best(trees)]) / 2]
+            elif cfg.recentre:
+                centre = self._mean_plan(trees)
             if cfg.recentre:
-                centre, sigma = self._mean_plan(trees), sigma * cfg.sigma_decay
+                sigma *= cfg.sigma_decay
         result = self._result(trees, task.sim.model.rows - rows_before)
         if cfg.warm_start and prior is not None:
             if cfg.plan:  # the played plan, shifted by one step (its last offset held)
@@ -160,27 +200,42 @@ class GuidedMCTS:
         ids, _, _, weights = self._weights(trees)
         return np.einsum("rm,rml->rl", weights, self.plans[trees.trees[:, None], np.maximum(ids, 0)])
 
-    def _perturbation(self, n: int) -> np.ndarray:
-        """Standard normal draws at ``knots`` evenly spaced steps of a plan, linearly interpolated, ``[n, plan]``."""
+    def _basis(self) -> np.ndarray:
+        """The hat functions at ``knots`` evenly spaced steps of a plan, ``[knots, plan]``."""
         cfg = self.config
         knots = min(cfg.knots, cfg.plan)
         at = np.linspace(0, cfg.plan - 1, knots) if knots > 1 else np.zeros(1)
-        basis = np.stack([np.interp(np.arange(cfg.plan), at, np.eye(knots)[k]) for k in range(knots)])
-        return self._draw("standard_normal", (n, knots)) @ basis
+        return np.stack([np.interp(np.arange(cfg.plan), at, np.eye(knots)[k]) for k in range(knots)])
+
+    def _perturbation(self, n: int) -> np.ndarray:
+        """Standard normal draws at ``knots`` evenly spaced steps of a plan, linearly interpolated, ``[n, plan]``."""
+        basis = self._basis()
+        return self._draw("standard_normal", (n, len(basis))) @ basis
+
+    def _newton_plan(self, trees: Trees, sigma: float) -> np.ndarray:
+        """Each root's best child's plan moved by a damped Gauss-Newton step (see :func:`gauss_newton_step`) in knot
+        coordinates, the step kept within ``2 sigma`` per knot, ``[roots, plan]``."""
+        ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
+        seen = visits > 0
+        ref = np.argmax(np.where(seen, q, -np.inf), axis=1)
+        safe = np.maximum(ids, 0)
+        plans = self.plans[trees.trees[:, None], safe]
+        basis = self._basis()
+        base = plans[trees.trees, ref]
+        coords = (plans - base[:, None]) @ np.linalg.pinv(basis)  # least-squares knot coordinates
+        step = gauss_newton_step(coords, self.residuals[trees.trees[:, None], safe], seen, ref, self.config.damping)
+        return base + np.clip(step, -2 * sigma, 2 * sigma) @ basis
 
     def _root_offers(
-        self, trees: Trees, prior: np.ndarray | None, centre: np.ndarray, sigma: float
+        self, trees: Trees, prior: np.ndarray | None, centre: np.ndarray, sigma: float, fixed: list[np.ndarray], count
     ) -> tuple[np.ndarray, np.ndarray]:
         """The action and the plan (offsets from the prior, ``[roots, plan]``) each root would add if it widens now:
-        the prior's own action first (``include_prior``), then the previous plan (``warm_start``), then draws around
-        ``centre`` (uniform actions without a prior)."""
+        the ``fixed`` plans first (the ``count``-th of them, counted per root from the wave's start: the prior's own
+        action and the previous plan in the first wave, the Gauss-Newton plans later), then draws around ``centre``
+        (uniform actions without a prior)."""
         cfg = self.config
         if prior is None:
             return self._draw("uniform", (trees.n,), *STEER_RANGE), centre
-        count = trees.n_children[:, 0]
-        fixed = [np.zeros_like(centre)] if cfg.include_prior else []
-        if cfg.warm_start:
-            fixed.append(centre)
         refine = cfg.refine and (trees.visits[:, 0] > 0).all()  # a wave has been backed up: draw around the best child
         best = self._best(trees) if refine else None
         if cfg.plan:
@@ -196,10 +251,11 @@ class GuidedMCTS:
             offer = np.where(count == k, np.clip(prior + offsets[:, 0], *STEER_RANGE), offer)
         return offer, (offer - prior)[:, None]
 
-    def _wave(self, task, trees: Trees, width: int, tree_levels: int, levels: int, noise, prior, centre, sigma) -> None:
+    def _wave(self, task, trees: Trees, width: int, tree_levels: int, levels: int, noise, prior, centre, sigma, fixed) -> None:
         """``width`` simulations per root, each of ``samples`` rollouts, stepped together level by level."""
         cfg = self.config
         roots = len(task)
+        start = trees.n_children[:, 0].copy()
         sims = np.repeat(np.arange(roots), width)  # the tree of each simulation
         tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
         first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
@@ -209,7 +265,7 @@ class GuidedMCTS:
         ordinal = np.zeros(len(sims), dtype=np.int64)
         offsets = np.zeros((len(tree_of), 1))
         span = levels if cfg.plan else cfg.hold  # a plan's last offset holds to the rollout's end, an offset ``hold`` steps
-        path, rewards = [], []
+        path, rewards, variances = [], [], []
         for level in range(levels):
             if branch.done:
                 break
@@ -217,7 +273,11 @@ class GuidedMCTS:
                 proposals = None if level == 0 else self._proposals(branch)[first]
                 for slot in range(width):
                     rows = np.arange(roots) * width + slot
-                    offer, plan = self._root_offers(trees, prior, centre, sigma) if level == 0 else (proposals[rows], None)
+                    if level == 0:
+                        count = trees.n_children[:, 0] - start
+                        offer, plan = self._root_offers(trees, prior, centre, sigma, fixed, count)
+                    else:
+                        offer, plan = proposals[rows], None
                     size = trees.size.copy()
                     node[rows] = trees.select(
                         node[rows], offer, cfg.widening_k, cfg.widening_alpha, cfg.exploration, root=level == 0
@@ -245,8 +305,9 @@ class GuidedMCTS:
                 reward = -sim.expected_step_cost(sim.t - 1)
             if cfg.smooth_cost:
                 reward = reward - cfg.smooth_cost * (sim.action[:, sim.t - 1] - sim.action[:, sim.t - 2]) ** 2
-            if cfg.variance_cost:
-                reward = reward - cfg.variance_cost * sim.step_variance()
+            if cfg.variance_cost or cfg.gauss_newton:
+                variances.append(sim.step_variance())
+                reward = reward - cfg.variance_cost * variances[-1]
             rewards.append(reward)
         ret = np.zeros(len(tree_of))
         if cfg.rollout == "value" and not branch.done:
@@ -257,6 +318,31 @@ class GuidedMCTS:
             returns.append(ret.reshape(len(sims), cfg.samples).mean(axis=1))
         returns.reverse()
         trees.backup(sims, path, returns[: len(path)])
+        if cfg.gauss_newton:
+            self.residuals[sims, path[0]] = self._step_residuals(branch.sim, len(rewards), levels, variances)[first]
+
+    def _step_residuals(self, sim: BatchSim, steps: int, levels: int, variances: list[np.ndarray]) -> np.ndarray:
+        """Each row's residuals over the ``steps`` steps it just simulated on expected values, ``[rows, 4 * levels]``
+        (zero past ``steps``): per step, the square roots of its discounted lataccel, jerk, variance and smoothness
+        terms, whose squares sum to minus the row's return."""
+        cfg = self.config
+        t0 = sim.t - steps
+        at = np.arange(t0, sim.t)
+        inside = ((at >= CONTROL_START_IDX) & (at < COST_END_IDX)).astype(np.float64)
+        jerk = inside * (at > CONTROL_START_IDX)
+        m, prev = sim.lataccel[:, t0 : sim.t], sim.lataccel[:, t0 - 1 : sim.t - 1]
+        var = np.stack(variances, axis=1)
+        target = sim.data.target[sim.seg[:, None], at[None]]
+        spread = LATACCEL_WEIGHT * inside + JERK_WEIGHT * jerk + cfg.variance_cost
+        terms = [
+            np.sqrt(LATACCEL_WEIGHT * inside) * (target - m),
+            np.sqrt(JERK_WEIGHT * jerk) * (m - prev),
+            np.sqrt(spread * np.maximum(var, 0.0)),
+            np.sqrt(cfg.smooth_cost) * np.diff(sim.action[:, t0 - 1 : sim.t], axis=1),
+        ]
+        out = np.zeros((len(m), 4, levels))
+        out[:, :, :steps] = np.stack(terms, axis=1) * np.sqrt(cfg.gamma ** np.arange(steps))
+        return out.reshape(len(m), -1)
 
     def _result(self, trees: Trees, model_rows: int) -> SearchResult:
         cfg = self.config
