@@ -23,7 +23,7 @@ import yaml
 sys.path.insert(0, str(Path(__file__).parent))  # the sibling bench, for the raw model rate
 from sim_throughput import raw_rate  # noqa: E402
 
-from sb3_agc.actors import cluster_cpus, connect  # noqa: E402
+from sb3_agc.actors import cluster_cpus, connect, import_ray, stop_actors  # noqa: E402
 from sb3_agc.algos import AlphaGoControl  # noqa: E402
 from sb3_agc.algos.alphago_control.ray_collector import RayCollector  # noqa: E402
 from sb3_agc.envs import TinyPhysicsVecEnv  # noqa: E402
@@ -37,20 +37,20 @@ COLLECT_STATES = 25_000_000
 CONFIG = Path(__file__).parents[1] / "sb3_agc" / "configs" / "AlphaGoControl.yml"
 
 
-def ready(pool) -> None:
-    """Wait until every actor of ``pool`` is constructed, so that timings leave start-up out."""
-    pool.ray.get([actor.__ray_ready__.remote() for actor in pool.actors])
+def ready(actors: list) -> None:
+    """Wait until every one of ``actors`` is constructed, so that timings leave start-up out."""
+    import_ray().get([actor.__ray_ready__.remote() for actor in actors])
 
 
 def eval_rate(model_path: Path, segments: list, controller: str, actors: int) -> dict[str, float]:
-    pool = eval_actors(model_path, controller, {}, config=search_config(controller), actors=actors)
+    started = eval_actors(model_path, controller, {}, config=search_config(controller), actors=actors)
     try:
-        ready(pool)
+        ready(started)
         start = time.perf_counter()
-        results, totals = run_shards(pool, segments)
+        results, totals = run_shards(started, segments)
         wall = time.perf_counter() - start
     finally:
-        pool.shutdown()
+        stop_actors(started)
     return {"wall_s": wall, "rows": totals["model_rows"], "rows_s": totals["model_rows"] / wall, "segs_s": len(results) / wall}
 
 
@@ -63,7 +63,7 @@ def collect_rate(env: TinyPhysicsVecEnv, model_path: Path, actors: int, steps: i
     segments = env.get_attr("pool")[0].sample(learner.rng, learner.n_workers * actors)
     collector = RayCollector(model_path, actors, None, config)
     try:
-        ready(collector.pool)
+        ready(collector.actors)
         start = time.perf_counter()
         episode, spent = collector.episode(config, learner.policy, segments, steps)
         wall = time.perf_counter() - start

@@ -1,9 +1,8 @@
-"""Ray, when asked for: the connection to a cluster, and a pool of actors that re-runs a dead actor's task elsewhere.
+"""Ray, when asked for: the connection to a cluster, and actors that Ray itself restarts when they die.
 
 Ray is the optional ``[ray]`` extra; nothing here imports it before it is asked for, so the package works without it.
 """
 
-import collections
 import os
 from collections.abc import Iterator
 from typing import Any
@@ -50,64 +49,46 @@ def cluster_gpus() -> float:
     return float(import_ray().cluster_resources().get("GPU", 0))
 
 
-class ActorPool:
-    """``n`` Ray actors of one class, each running one task at a time.
-
-    A task whose actor dies (its process killed, its node lost) costs only that task: a fresh actor replaces the dead
-    one and the task runs again, as Ray users expect of a fault-tolerant map. An exception raised by the task itself
-    is the caller's, re-raised as it was.
+def start_actors(cls: type, args: tuple, n: int, num_cpus: float = 1, num_gpus: float = 0) -> list:
+    """``n`` Ray actors ``cls(*args)`` that Ray keeps alive itself: one that dies (its process killed, its node lost)
+    is restarted with its constructor run again (``max_restarts=-1``), and the task it was running is run again on it
+    (``max_task_retries``), so a death costs only that task. A task that dies ``RETRIES + 1`` times is an error.
 
     :param cls: the actor class (a plain class; it is made a Ray actor here)
-    :param args: its constructor's arguments
+    :param args: its constructor's arguments, small ones (Ray inlines them and keeps them for restarts)
     :param n: how many actors
     :param num_cpus: CPUs each actor reserves
     :param num_gpus: GPUs each actor reserves (fractions share one)
+    :return: the actor handles
     """
+    ray = import_ray()
+    remote = ray.remote(num_cpus=num_cpus, num_gpus=num_gpus, max_restarts=-1, max_task_retries=RETRIES)(cls)
+    return [remote.remote(*args) for _ in range(n)]
 
-    def __init__(self, cls: type, args: tuple, n: int, num_cpus: float = 1, num_gpus: float = 0):
-        self.ray = import_ray()
-        self.remote = self.ray.remote(cls).options(num_cpus=num_cpus, num_gpus=num_gpus)
-        self.args = tuple(self.ray.put(a) for a in args)  # shipped once, shared by every actor and replacement
-        self.actors = [self.remote.remote(*self.args) for _ in range(n)]
-        self.restarts = 0
 
-    def __len__(self) -> int:
-        return len(self.actors)
+def map_actors(actors: list, method: str, tasks: list[tuple], ordered: bool = True) -> Iterator[Any]:
+    """``actor.method(*task)`` for every task, each on a free actor (``ray.util.ActorPool``).
 
-    def map(self, method: str, tasks: list[tuple]) -> Iterator[tuple[int, Any]]:
-        """Run ``actor.method(*task)`` for every task, each on a free actor.
+    Ray raises a task's own exception wrapped in a ``RayTaskError``; it is re-raised here as the task raised it. A task
+    that outlived its retries, or an actor whose constructor failed (``RayActorError``), becomes a one-line AGCError.
 
-        :param tasks: each task's arguments
-        :return: ``(index of the task, its result)`` as the tasks finish
-        """
-        pending = collections.deque(range(len(tasks)))
-        idle = collections.deque(range(len(self.actors)))
-        running: dict = {}  # object ref -> (actor slot, task index)
-        deaths = collections.Counter()
-        while pending or running:
-            while pending and idle:
-                slot, index = idle.popleft(), pending.popleft()
-                running[getattr(self.actors[slot], method).remote(*tasks[index])] = (slot, index)
-            [ref], _ = self.ray.wait(list(running), num_returns=1)
-            slot, index = running.pop(ref)
-            try:
-                result = self.ray.get(ref)
-            except self.ray.exceptions.RayActorError:
-                deaths[index] += 1
-                if deaths[index] > RETRIES:
-                    raise AGCError(f"a task killed {deaths[index]} Ray actors in a row; giving up on it") from None
-                self.actors[slot] = self.remote.remote(*self.args)
-                self.restarts += 1
-                pending.appendleft(index)
-                idle.append(slot)
-                continue
-            except self.ray.exceptions.RayTaskError as e:
-                raise e.cause from None
-            idle.append(slot)
-            yield index, result
+    :param tasks: each task's arguments
+    :param ordered: results in the order of ``tasks``, else as they finish
+    :return: the tasks' results
+    """
+    ray = import_ray()
+    pool = ray.util.ActorPool(actors)
+    run = pool.map if ordered else pool.map_unordered
+    try:
+        yield from run(lambda actor, task: getattr(actor, method).remote(*task), tasks)
+    except ray.exceptions.RayTaskError as e:
+        raise e.cause from None
+    except ray.exceptions.RayActorError:
+        raise AGCError(f"a task killed its Ray actor {RETRIES + 1} times (or the actor could not start); giving up") from None
 
-    def shutdown(self) -> None:
-        """End the actors (their cluster keeps running)."""
-        for actor in self.actors:
-            self.ray.kill(actor)
-        self.actors = []
+
+def stop_actors(actors: list) -> None:
+    """End the actors (their cluster keeps running)."""
+    ray = import_ray()
+    for actor in actors:
+        ray.kill(actor)

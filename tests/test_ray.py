@@ -15,6 +15,7 @@ from agc_zoo.main import app
 from stable_baselines3.common.callbacks import BaseCallback
 from typer.testing import CliRunner
 
+from sb3_agc.actors import RETRIES, map_actors, start_actors, stop_actors
 from sb3_agc.algos import AlphaGoControl
 from sb3_agc.envs import TinyPhysicsVecEnv
 from sb3_agc.errors import AGCError
@@ -130,12 +131,22 @@ def test_a_killed_driver_resumes(cluster, tmp_path):
 
 
 class KillAnActor(BaseCallback):
-    """Kills the first search actor before the second iteration's search, as a lost node would."""
+    """Kills the first search actor before the second iteration's search, as a lost node would (Ray restarts it), and
+    asks each actor after that search whether Ray restarted it."""
 
     def _on_rollout_start(self) -> None:
         if self.model.iterations == 1:
-            self.pool = self.model._ray.pool
-            self.pool.ray.kill(self.pool.actors[0])
+            self.collector = self.model._ray
+            self.collector.ray.kill(self.collector.actors[0], no_restart=False)
+
+    def _on_rollout_end(self) -> None:
+        if self.model.iterations == 1:
+            ray = self.collector.ray
+            asked = [
+                a.__ray_call__.remote(lambda _: ray.get_runtime_context().was_current_actor_reconstructed)
+                for a in self.collector.actors
+            ]
+            self.restarted = ray.get(asked)
 
     def _on_step(self) -> bool:
         return True
@@ -155,8 +166,37 @@ def test_the_collector_on_ray_learns_the_same_weights(cluster):
     two, _ = weights(ray_actors=2, n_workers=1)
     kill = KillAnActor()
     again, _ = weights(kill, ray_actors=2, n_workers=1)  # an actor lost: its part is searched again
-    assert kill.pool.restarts == 1
+    assert kill.restarted == [True, False]  # the killed actor was restarted, the other kept
     assert np.array_equal(two, again)  # same seed, same actor count: same weights
+
+
+def test_a_task_that_keeps_killing_its_actor_is_an_error(cluster, tmp_path):
+    class Flaky:
+        """An actor whose task dies, raises or answers, as asked (defined here, so Ray ships it by value)."""
+
+        def __init__(self, log: str):
+            with open(log, "a") as f:
+                f.write("start\n")
+
+        def run(self, how: str) -> str:
+            if how == "die":
+                os._exit(1)
+            if how == "raise":
+                raise KeyError("the task's own")
+            return how
+
+    log = tmp_path / "starts.log"
+    actors = start_actors(Flaky, (str(log),), 1)
+    try:
+        with pytest.raises(KeyError, match="the task's own") as raised:
+            list(map_actors(actors, "run", [("raise",)]))
+        assert type(raised.value) is KeyError  # the task's exception as it raised it, not Ray's wrapper
+        with pytest.raises(AGCError, match=f"{RETRIES + 1} times"):
+            list(map_actors(actors, "run", [("die",)]))
+        assert list(map_actors(actors, "run", [("a",), ("b",)])) == ["a", "b"]  # the actor lives on for other tasks
+        assert len(log.read_text().split()) == 1 + RETRIES + 1  # the first start, then a restart after each death
+    finally:
+        stop_actors(actors)
 
 
 def test_without_ray_a_one_line_error(monkeypatch, tmp_path):

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.policies import ActorCriticPolicy
 
-from sb3_agc.actors import ActorPool, cluster_gpus, connect
+from sb3_agc.actors import cluster_gpus, connect, map_actors, start_actors, stop_actors
 from sb3_agc.algos.alphago_control.collector import SearchBatch, policy_mean, policy_value, search_episode
 from sb3_agc.search import GuidedMCTS, SearchConfig
 from sb3_agc.sim.model import PhysicsModel
@@ -73,25 +73,25 @@ class RayCollector:
     """
 
     def __init__(self, model_path: Path, actors: int, address: str | None, config: SearchConfig):
-        connect(address)
+        self.ray = connect(address)
         gpus = cluster_gpus() / actors if config.backend == "torch" else 0.0
-        self.pool = ActorPool(SearchWorker, (Path(model_path).resolve(), 1), actors, num_gpus=gpus)
+        self.actors = start_actors(SearchWorker, (Path(model_path).resolve(), 1), actors, num_gpus=gpus)
 
     def episode(
         self, config: SearchConfig, policy: ActorCriticPolicy, segments: list[Segment], steps: int
     ) -> tuple[Episode, dict[str, int]]:
         """Search ``segments``, split evenly over the actors in order, for ``steps`` control steps.
 
-        An actor that dies costs only its part, searched again by a fresh actor with the same result.
+        An actor that dies costs only its part, which Ray searches again on the restarted actor, with the same result.
 
         :return: the merged episode and the model calls and rows it cost
         """
-        share = -(-len(segments) // len(self.pool))
+        share = -(-len(segments) // len(self.actors))
         parts = [segments[i : i + share] for i in range(0, len(segments), share)]
-        shipped = self.pool.ray.put(snapshot(policy))  # once for all the actors
-        found = dict(self.pool.map("episode", [(config, shipped, part, steps) for part in parts]))
-        spent = {k: sum(found[i][1][k] for i in found) for k in ("model_calls", "model_rows")}
-        return merge([found[i][0] for i in range(len(parts))]), spent
+        shipped = self.ray.put(snapshot(policy))  # once for all the actors
+        found = list(map_actors(self.actors, "episode", [(config, shipped, part, steps) for part in parts]))
+        spent = {k: sum(counts[k] for _, counts in found) for k in ("model_calls", "model_rows")}
+        return merge([episode for episode, _ in found]), spent
 
     def shutdown(self) -> None:
-        self.pool.shutdown()
+        stop_actors(self.actors)
