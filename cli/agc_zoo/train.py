@@ -55,7 +55,12 @@ def train_command(
     ] = None,
     data: DataOption = None,
     model: ModelOption = None,
-    eval_segs: Annotated[int, typer.Option(min=1, help="Held-back segments for evaluation.")] = 4,
+    eval_data: Annotated[
+        Path | None, typer.Option("--eval-data", help="Held-back evaluation folder (default: the first of --data's).")
+    ] = None,
+    eval_segs: Annotated[
+        int | None, typer.Option(min=1, help="Held-back segments: the first N of --data (4), or of --eval-data (all).")
+    ] = None,
     synthetic: Annotated[int, typer.Option(min=0, help="Built-in synthetic segments added to training.")] = 200,
     trained_agent: Annotated[
         Path | None,
@@ -64,6 +69,9 @@ def train_command(
     save_freq: Annotated[
         int | None,
         typer.Option("--save-freq", min=1, help="Save a checkpoint that -i resumes exactly every N env steps."),
+    ] = None,
+    max_model_rows: Annotated[
+        int | None, typer.Option("--max-model-rows", min=1, help="Stop once training has spent N model rows.")
     ] = None,
 ) -> None:
     """Train ALGO on TinyPhysics-v0 (extra hyperparameters: -params key:value ...)."""
@@ -78,21 +86,25 @@ def train_command(
         hyperparams["n_timesteps"] = n_timesteps
     build_kwargs(name, hyperparams)  # refuse a bad hyperparameter before loading anything
     physics = PhysicsModel(resolve_model(model))
-    train_segments, eval_segments = split_segments(data, eval_segs, synthetic)
+    train_segments, eval_segments = split_segments(data, eval_segs, synthetic, eval_data)
     args = {
         "algo": name,
         "n_timesteps": int(hyperparams["n_timesteps"]),
         "seed": seed,
         "conf_file": conf_file,
         "data": data,
-        "eval_segs": eval_segs,
+        "eval_data": eval_data,
+        "eval_segs": len(eval_segments),
         "synthetic": synthetic,
         "params": extra,
         "trained_agent": str(trained_agent) if trained_agent else None,
         "save_freq": save_freq,
+        "max_model_rows": max_model_rows,
     }
     folder = next_run_folder(log_folder, name)
-    run = Run(name, hyperparams, folder, seed, train_segments, eval_segments, physics, trained_agent, save_freq, args)
+    run = Run(
+        name, hyperparams, folder, seed, train_segments, eval_segments, physics, trained_agent, save_freq, max_model_rows, args
+    )
     learner = run.build()
     since = f" (continuing {trained_agent} from step {learner.num_timesteps})" if trained_agent else ""
     console.print(f"training {name} for {run.n_timesteps} steps into {run.folder}{since}")
@@ -106,15 +118,16 @@ def train_command(
         raise typer.Exit(130) from None
     finally:
         signal.signal(signal.SIGTERM, previous)
-    path = run.save()
+    path = run.save(stopped_at_budget=run.stopped_at_budget)
     spent = run.budget()
-    console.print(f"saved {path} ({spent['wall_s']:.0f} s, {spent['model_rows']} model rows in all)")
+    budget = f", stopped at --max-model-rows {max_model_rows}" if run.stopped_at_budget else ""
+    console.print(f"saved {path} ({spent['wall_s']:.0f} s, {spent['model_rows']} model rows in all{budget})")
     report(learner, physics, eval_segments, name)
 
 
 def report(learner, physics: PhysicsModel, segments: list, name: str) -> None:
     """The trained policy's cost beside the PID's on the held-back segments."""
-    act = policy_function(learner)
+    act = policy_function(learner, learner.get_vec_normalize_env())
     trained = evaluate(physics, segments, lambda sim: PolicyController(sim, act))
     pid = evaluate(physics, segments, controller_factory("pid"))
     table = Table(title=f"held-back segments ({len(segments)})")

@@ -17,12 +17,23 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.vec_env import VecMonitor
 
 from sb3_agc.envs import ENV_ID, TinyPhysicsVecEnv
+from sb3_agc.envs.pool import SegmentPool
 from sb3_agc.errors import AGCError
 from sb3_agc.files import atomic_write
 from sb3_agc.sim.assets import resolve_segments
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.segments import Segment, read_segment
+from sb3_agc.sim.segments import Segment, list_segments, read_segment
 from sb3_agc.sim.synthetic import synthetic_segments
+from sb3_agc.zoo.baselines import (
+    action_noise,
+    check_residual,
+    head_start,
+    normalize_kwargs,
+    normalized,
+    policy_class,
+    save_normalization,
+    saved_normalization,
+)
 from sb3_agc.zoo.checkpoints import Checkpoints, restore
 from sb3_agc.zoo.evaluation import load_saved, training_record
 from sb3_agc.zoo.registry import canonical, check_hyperparameters, get_algo
@@ -31,10 +42,23 @@ from sb3_agc.zoo.registry import canonical, check_hyperparameters, get_algo
 CONFIGS = importlib.resources.files("sb3_agc") / "configs"
 # Keys of a config entry that describe the run rather than the algorithm, with their types: rl-zoo3's (whose configs
 # write n_timesteps as !!float 1e6), then agc-zoo's evaluation keys, which rl-zoo3 takes as its --eval-freq and
-# --eval-episodes flags instead. All but the policy are counts of at least 1.
+# --eval-episodes flags instead, then the baselines' wrappers and head start (sb3_agc.zoo.baselines). COUNTS are
+# counts of at least 1; bc_epochs and noise_std are at least 0.
 EVAL_KEYS = ("eval_freq", "eval_episodes")
-RUN_TYPES: dict[str, Any] = {"n_timesteps": float, "policy": str, "n_envs": int, "eval_freq": int, "eval_episodes": int}
+RUN_TYPES: dict[str, Any] = {
+    "n_timesteps": float,
+    "policy": str,
+    "n_envs": int,
+    "eval_freq": int,
+    "eval_episodes": int,
+    "normalize": bool | str | dict,
+    "noise_type": str,
+    "noise_std": float,
+    "bc_epochs": int,
+    "bc_segments": int,
+}
 RUN_KEYS = tuple(RUN_TYPES)
+COUNTS = ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "bc_segments")
 
 
 def shipped_configs() -> list[str]:
@@ -99,26 +123,44 @@ def build_kwargs(algo: str, hyperparams: dict[str, Any]) -> dict[str, Any]:
     run = {k: v for k, v in hyperparams.items() if k in RUN_KEYS}
     check_hyperparameters(algo, {**run, **kwargs}, RUN_TYPES)
     for key, value in run.items():
-        if key != "policy" and not 1 <= value < math.inf:
+        if key in COUNTS and not 1 <= value < math.inf:
             raise AGCError(f"bad hyperparameter: {key} must be a finite count of at least 1, not {value!r}")
+        if key in ("bc_epochs", "noise_std") and not 0 <= value < math.inf:
+            raise AGCError(f"bad hyperparameter: {key} must be finite and at least 0, not {value!r}")
     return kwargs
 
 
-def split_segments(data: Path | None, eval_segs: int, synthetic: int) -> tuple[list[Path | Segment], list[Segment]]:
+def split_segments(
+    data: Path | None, eval_segs: int | None, synthetic: int, eval_data: Path | None = None
+) -> tuple[list[Path | Segment], list[Segment]]:
     """Training segments and held-back evaluation segments.
 
-    With real data the first ``eval_segs`` files (sorted, as the official evaluation takes them) are held back, read and
-    checked here, and the rest, plus ``synthetic`` built-in segments, are for training (all of them may be held back
-    when synthetic segments remain to train on). Without data both come from the synthetic generator, with different
-    seeds.
+    With ``eval_data`` (a folder no learner sees) the training segments are all of ``data``'s (or, without data, none),
+    plus ``synthetic`` built-in ones, and the held-back ones are the first ``eval_segs`` of ``eval_data`` (all of them
+    by default); the two folders may share no file. Without it, with real data the first ``eval_segs`` files (4 by
+    default; sorted, as the official evaluation takes them) are held back and the rest, plus ``synthetic`` built-in
+    segments, are for training (all of them may be held back when synthetic segments remain to train on). Without any
+    data both come from the synthetic generator, with different seeds. Held-back segments are read and checked here.
     """
     sources = resolve_segments(data)
-    if sources and isinstance(sources[0], Segment):
+    real = [] if sources and isinstance(sources[0], Segment) else sources
+    if eval_data is not None:
+        files = list_segments(eval_data)[:eval_segs]
+        shared = {p.resolve() for p in files} & {p.resolve() for p in real}
+        if shared:
+            raise AGCError(
+                f"--eval-data {eval_data} shares {len(shared)} segment(s) with the training data ({min(shared).name}, ...)"
+            )
+        if not real and synthetic == 0:
+            raise AGCError("no training segments: give --data or --synthetic N")
+        return [*real, *synthetic_segments(synthetic)], [read_segment(path) for path in files]
+    eval_segs = eval_segs or 4
+    if not real:
         return synthetic_segments(synthetic, seed=0), synthetic_segments(eval_segs, seed=1)
-    held_back = [read_segment(path) for path in sources[:eval_segs]]  # a segment too short says so, not the count
-    if len(sources) < eval_segs or (len(sources) == eval_segs and synthetic == 0):
-        raise AGCError(f"{len(sources)} segments cannot hold back {eval_segs} for evaluation and still train")
-    return [*sources[eval_segs:], *synthetic_segments(synthetic)], held_back
+    held_back = [read_segment(path) for path in real[:eval_segs]]  # a segment too short says so, not the count
+    if len(real) < eval_segs or (len(real) == eval_segs and synthetic == 0):
+        raise AGCError(f"{len(real)} segments cannot hold back {eval_segs} for evaluation and still train")
+    return [*real[eval_segs:], *synthetic_segments(synthetic)], held_back
 
 
 def next_run_folder(log_folder: Path, algo: str) -> Path:
@@ -151,6 +193,27 @@ class RecordRows(BaseCallback):
         return True
 
 
+class RowBudget(BaseCallback):
+    """Stops training at the first callback call at which the run has spent ``max_rows`` training model rows (the
+    continued runs' included), so a baseline gets the budget of the row it is compared with, to one env step's rows.
+
+    :param physics: the training environments' model
+    :param max_rows: the budget in model rows
+    :param offset: rows spent before this run
+    """
+
+    def __init__(self, physics: PhysicsModel, max_rows: int, offset: int = 0):
+        super().__init__()
+        self.physics = physics
+        self.max_rows = max_rows
+        self.offset = offset
+        self.reached = False
+
+    def _on_step(self) -> bool:
+        self.reached = self.offset + self.physics.rows >= self.max_rows
+        return not self.reached
+
+
 @dataclass
 class Run:
     """One training run's pieces, built before anything is written.
@@ -160,6 +223,7 @@ class Run:
     :param folder: where the run writes
     :param trained_agent: a saved model, or a checkpoint, to continue (rl-zoo3's ``-i``)
     :param save_freq: env steps between checkpoints (rl-zoo3's ``--save-freq``); None saves only at the end
+    :param max_model_rows: stop once the run has spent this many training model rows (None: at ``n_timesteps``)
     :param args: the command's options, recorded in ``args.yml`` with the budget
     :param rows_before: model rows spent before this run, by the runs it continues (read when it is built)
     :param wall_before: wall seconds likewise
@@ -174,12 +238,15 @@ class Run:
     physics: PhysicsModel
     trained_agent: Path | None = None
     save_freq: int | None = None
+    max_model_rows: int | None = None
     args: dict[str, Any] = field(default_factory=dict)
     rows_before: int = 0
     wall_before: float = 0.0
     callbacks: list[BaseCallback] = field(default_factory=list)
     model: BaseAlgorithm | None = None
     kwargs: dict[str, Any] = field(default_factory=dict)
+    normalization: dict[str, Any] | None = field(default=None, init=False)
+    bc_loss: float | None = field(default=None, init=False)
     started: float = field(default=0.0, init=False)
 
     @property
@@ -190,6 +257,11 @@ class Run:
         """The environments, the algorithm and the evaluation callback; the hyperparameters are checked first, then
         the run folder is created, and removed again if the algorithm rejects them."""
         self.kwargs = build_kwargs(self.algo, self.hyperparams)
+        self.normalization = normalize_kwargs(self.hyperparams.get("normalize"), self.kwargs.get("gamma"))
+        check_residual(self.hyperparams.get("policy", "MlpPolicy"), self.normalization)
+        noise = action_noise(self.hyperparams.get("noise_type"), self.hyperparams.get("noise_std"), 1)
+        if noise is not None:
+            self.kwargs["action_noise"] = noise
         self.folder.mkdir(parents=True, exist_ok=False)
         try:
             return self._build()
@@ -201,11 +273,16 @@ class Run:
         n_envs = int(self.hyperparams.get("n_envs", 1))
         env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments)
         env = VecMonitor(env, str(self.folder / "0.monitor.csv"))
+        if self.normalization is not None:
+            env = normalized(env, self.normalization)
+            saved = saved_normalization(self.trained_agent) if self.trained_agent is not None else None
+            if saved is not None:  # a continued run goes on with its statistics, as rl-zoo3's -i does
+                env.obs_rms, env.ret_rms = saved.obs_rms, saved.ret_rms
         if self.trained_agent is not None:
             self.model = self._load(env, {k: v for k, v in self.kwargs.items() if k != "policy_kwargs"})
         else:
             try:
-                policy = self.hyperparams.get("policy", "MlpPolicy")
+                policy = policy_class(self.algo, self.hyperparams.get("policy", "MlpPolicy"))
                 self.model = get_algo(self.algo)(policy, env, seed=self.seed, **self.kwargs)
             except (TypeError, ValueError, AssertionError) as e:  # SB3 asserts some of its ranges
                 raise AGCError(f"{self.algo}: bad hyperparameter ({_first_line(e)})") from None
@@ -213,6 +290,8 @@ class Run:
         eval_physics = PhysicsModel(self.physics.path)
         n_eval = min(len(self.eval_segments), 16)
         eval_env = VecMonitor(TinyPhysicsVecEnv(n_eval, model=eval_physics, seed=self.seed + 1, segments=self.eval_segments))
+        if self.normalization is not None:
+            eval_env = normalized(eval_env, self.normalization, evaluation=True)
         eval_freq = int(self.hyperparams.get("eval_freq", max(1, self.n_timesteps // 5)))
         # env steps between two callback calls: a search learner's n_workers segments, on each of its Ray actors
         steps_per_call = getattr(self.model, "n_workers", n_envs) * max(1, getattr(self.model, "ray_actors", 0))
@@ -230,7 +309,14 @@ class Run:
         )
         if self.save_freq is not None:
             self.callbacks.append(Checkpoints(self.save_freq, self.folder, self.budget, self._record_checkpoint))
+        if self.max_model_rows is not None:
+            self.callbacks.append(RowBudget(self.physics, self.max_model_rows, self.rows_before))
         self.started = time.perf_counter()
+        epochs = int(self.hyperparams.get("bc_epochs", 0))
+        if epochs and self.trained_agent is None:
+            segments = SegmentPool(self.train_segments).sample(np.random.default_rng(self.seed), self.bc_segments)
+            batch_size = int(self.kwargs.get("batch_size", 256))
+            self.bc_loss = head_start(self.model, self.physics, segments, epochs, batch_size)
         return self.model
 
     def _load(self, env, kwargs: dict[str, Any]) -> BaseAlgorithm:
@@ -258,7 +344,17 @@ class Run:
         wall, rows = self.wall_before + time.perf_counter() - self.started, self.rows_before + self.physics.rows
         return {"total_timesteps": self.model.num_timesteps, "wall_s": wall, "model_rows": rows}
 
+    @property
+    def bc_segments(self) -> int:
+        return int(self.hyperparams.get("bc_segments", 16))
+
+    @property
+    def stopped_at_budget(self) -> bool:
+        """Whether the run ended at its ``max_model_rows`` rather than at ``n_timesteps``."""
+        return any(isinstance(c, RowBudget) and c.reached for c in self.callbacks)
+
     def _record_checkpoint(self, path: Path, budget: dict[str, Any]) -> None:
+        save_normalization(self.model, self.folder)
         self.save_meta({**budget, "checkpoint": path.name})
 
     def save_meta(self, record: dict[str, Any]) -> None:
@@ -272,6 +368,9 @@ class Run:
         """The model, atomically, and its records with the budget so far and ``record``."""
         path = self.folder / f"{ENV_ID}.zip"
         atomic_write(path, self.model.save)
+        save_normalization(self.model, self.folder)
+        if self.bc_loss is not None:
+            record = {"bc_loss": self.bc_loss, **record}
         self.save_meta({**self.budget(), **record})
         return path
 
