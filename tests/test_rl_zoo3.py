@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 from agc_zoo.rl_zoo import with_config
+from conftest import DATA_DIR
 
 AGC_RL_ZOO3 = shutil.which("agc-rl-zoo3", path=os.path.dirname(sys.executable))
 needs_zoo = pytest.mark.skipif(
@@ -58,3 +59,14 @@ def test_rl_zoo3_trains_and_enjoys_the_search_learners(tmp_path):
     zoo("train", "--algo", "a0c", *env, "--eval-freq", "4", "--eval-episodes", "1", *TINY, cwd=tmp_path)
     evaluations = np.load(tmp_path / "logs" / "a0c" / "TinyPhysics-v0_1" / "evaluations.npz")
     assert evaluations["timesteps"].tolist() == [8] and evaluations["results"].shape == (1, 1)
+
+
+@needs_zoo
+def test_rl_zoo3_optimize_tunes_on_the_training_segments(tmp_path):
+    data = f"data:'{DATA_DIR}'"
+    budget = ["-n", "800", "--n-trials", "1", "--n-jobs", "1", "--n-evaluations", "1", "--eval-episodes", "1"]
+    search = ["--sampler", "random", "--pruner", "none", "--seed", "0", "--env-kwargs", data, "--eval-env-kwargs", data]
+    search += ["-params", "n_envs:1"]  # rl-zoo3 steps gym envs one by one
+    zoo("train", "--algo", "ppo", "--env", "TinyPhysics-v0", "-f", "logs", "-optimize", *budget, *search, cwd=tmp_path)
+    (report,) = (tmp_path / "logs" / "ppo").glob("report_TinyPhysics-v0_*.csv")
+    assert "value" in report.read_text().splitlines()[0]  # one finished trial, scored on the training segments

@@ -10,6 +10,7 @@ from agc_zoo.evaluate import ModelOption
 from agc_zoo.output import console
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
+from sb3_agc.zoo.baselines import saved_normalization
 from sb3_agc.zoo.evaluation import algo_from_path, load_trained, search_config
 from sb3_agc.zoo.export import export_challenge, export_onnx, export_planner
 from sb3_agc.zoo.registry import canonical
@@ -45,6 +46,9 @@ def export_command(
     a trained policy with --search) as a challenge controller that searches inside update()."""
     config = search_config(spec, parse_params(setting or [], sep="=", what="search setting"), search)
     algo_name = canonical(algo) if algo else algo_from_path(Path(spec)) if spec.endswith(".zip") else None
+    normalization = saved_normalization(Path(spec)) if spec.endswith(".zip") else None
+    if normalization is not None and normalization.norm_obs:
+        raise AGCError(f"{spec}: trained on normalised observations (its vecnormalize.pkl); export does not carry them")
     if config is not None:
         if format is not Format.challenge:
             raise AGCError(f"{spec}: a planner exports as --format challenge only")

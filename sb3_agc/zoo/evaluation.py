@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_agc.controllers import controller_factory
 from sb3_agc.envs import ENV_ID
@@ -16,13 +17,19 @@ from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS, Planner, SearchConfig, preset
 from sb3_agc.sim.batch import BatchSim
 from sb3_agc.sim.rollout import BatchController
+from sb3_agc.zoo.baselines import saved_normalization
 from sb3_agc.zoo.registry import canonical, get_algo, own_hyperparameters
 
 
-def policy_function(model: BaseAlgorithm) -> Callable[[np.ndarray], np.ndarray]:
-    """The model's deterministic action for a batch of observations, as a flat float64 array."""
+def policy_function(model: BaseAlgorithm, normalization: VecNormalize | None = None) -> Callable[[np.ndarray], np.ndarray]:
+    """The model's deterministic action for a batch of observations, as a flat float64 array.
+
+    :param normalization: the VecNormalize statistics the model was trained with, applied to the observations first
+    """
 
     def act(obs: np.ndarray) -> np.ndarray:
+        if normalization is not None:
+            obs = normalization.normalize_obs(obs)
         actions, _ = model.predict(obs, deterministic=True)
         return np.asarray(actions, dtype=np.float64).reshape(len(obs))
 
@@ -97,7 +104,7 @@ def make_factory(
     config = search_config(spec, settings, search)
     if spec.endswith(".zip"):
         model = load_trained(Path(spec), algo)
-        act = policy_function(model)
+        act = policy_function(model, saved_normalization(Path(spec)))
         if config is None:
             return lambda sim: PolicyController(sim, act)
         value = getattr(model, "policy_value", None)

@@ -1,0 +1,21 @@
+# rl-zoo3 format. SAC with the PID head start (`agc-zoo train SAC -c SAC-residual`): the actor's pre-tanh mean is
+# atanh(the PID's scaled action) plus a zero-initialised residual, its log std starts at -3 everywhere, so the untrained
+# policy plays the PID; rewards are normalised (VecNormalize), observations not, since the residual reads the PID off
+# them. learning_starts is 0: the buffer fills with the policy's (the PID's, with its small noise) actions rather than
+# uniform random ones. The rest is configs/SAC.yml, untuned.
+# Budget: about 1.2 model rows per env step, so 100,000 steps are about 120,000 rows (see --max-model-rows).
+TinyPhysics-v0:
+  n_timesteps: 100000
+  policy: ResidualPolicy
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-3)"
+  normalize: "dict(norm_obs=False, norm_reward=True)"
+  n_envs: 16
+  eval_freq: 20000
+  learning_rate: 0.0003
+  buffer_size: 100000
+  learning_starts: 0
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 4

@@ -1,0 +1,112 @@
+"""The config keys of SB3's baselines beyond their constructors', as rl-zoo3 reads them, and the PID head start.
+
+- ``normalize``: ``true``, or a dict (or its Python spelling, ``"dict(norm_obs=False, norm_reward=True)"``) of
+  :class:`~stable_baselines3.common.vec_env.VecNormalize` arguments; the algorithm's ``gamma`` is the wrapper's, as in
+  rl-zoo3. Its statistics are saved as ``TinyPhysics-v0/vecnormalize.pkl`` beside the model, where evaluation reads
+  them.
+- ``noise_type`` (``normal`` or ``ornstein-uhlenbeck``) and ``noise_std``: an off-policy learner's action noise.
+- ``policy: ResidualPolicy``: the PID plus a zero-initialised residual (:mod:`sb3_agc.algos.residual`).
+- ``bc_epochs`` and ``bc_segments``: before RL, clone the PID for ``bc_epochs`` passes over its own episodes on
+  ``bc_segments`` training segments (:mod:`sb3_agc.algos.cloning`); 0 epochs (the default) skips it.
+"""
+
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from sb3_agc.algos.cloning import clone_pid, pid_rollouts
+from sb3_agc.algos.residual import RESIDUAL_POLICIES
+from sb3_agc.envs import ENV_ID
+from sb3_agc.errors import AGCError
+from sb3_agc.files import atomic_write
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.zoo.registry import get_algo
+
+NORMALIZATION = "vecnormalize.pkl"  # rl-zoo3's name, in the run's TinyPhysics-v0/ folder
+NOISES = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
+RESIDUAL = "ResidualPolicy"
+
+
+def policy_class(algo: str, policy: str) -> Any:
+    """What a config's ``policy`` names for ``algo``: the residual class of a baseline, else the name itself (the
+    algorithm's own aliases resolve it)."""
+    return RESIDUAL_POLICIES.get(get_algo(algo), policy) if policy == RESIDUAL else policy
+
+
+def normalize_kwargs(value: Any, gamma: float | None = None) -> dict[str, Any] | None:
+    """VecNormalize's arguments from a config's ``normalize`` (None: no normalisation).
+
+    :param value: ``true``/``false``, a dict, or a Python expression of one
+    :param gamma: the algorithm's discount, which the reward normaliser takes
+    """
+    if isinstance(value, str):
+        try:
+            value = eval(value, {"__builtins__": {}}, {"dict": dict})  # rl-zoo3's convention
+        except Exception as e:
+            raise AGCError(f"normalize: cannot read {value!r} ({e.__class__.__name__})") from None
+    if value is False or value is None:
+        return None
+    if value is not True and not isinstance(value, dict):
+        raise AGCError(f"normalize must be true, false or a dict of VecNormalize arguments, not {value!r}")
+    kwargs = {} if value is True else dict(value)
+    return {**kwargs, "gamma": gamma} if gamma is not None else kwargs
+
+
+def check_residual(policy: str, normalization: dict[str, Any] | None) -> None:
+    """Refuse a residual policy on normalised observations: it reads the PID off the raw ones."""
+    if policy == RESIDUAL and normalization is not None and normalization.get("norm_obs", True):
+        raise AGCError("a ResidualPolicy reads the PID off raw observations: use normalize: dict(norm_obs=False, ...)")
+
+
+def normalized(env: VecEnv, kwargs: dict[str, Any], evaluation: bool = False) -> VecNormalize:
+    """``env`` in VecNormalize; an evaluation env neither updates the statistics nor normalises rewards (SB3's
+    EvalCallback copies the training env's statistics into it before each evaluation)."""
+    if evaluation:
+        kwargs = {**kwargs, "training": False, "norm_reward": False}
+    try:
+        return VecNormalize(env, **kwargs)
+    except TypeError as e:
+        raise AGCError(f"normalize: bad VecNormalize argument ({e})") from None
+
+
+def action_noise(noise_type: str | None, noise_std: float | None, n_actions: int) -> ActionNoise | None:
+    """rl-zoo3's ``noise_type`` and ``noise_std`` as SB3 action noise."""
+    if noise_type is None:
+        return None
+    if noise_type not in NOISES or noise_std is None:
+        raise AGCError(f"noise_type must be one of {', '.join(NOISES)}, with noise_std, not {noise_type!r}")
+    return NOISES[noise_type](mean=np.zeros(n_actions), sigma=noise_std * np.ones(n_actions))
+
+
+def head_start(learner: BaseAlgorithm, physics: PhysicsModel, segments: list, epochs: int, batch_size: int) -> float:
+    """Clone the PID into ``learner``'s policy on its episodes on ``segments`` (their rows count on ``physics``),
+    through the learner's VecNormalize if it has one; returns the last epoch's loss."""
+    obs, expert = pid_rollouts(physics, segments)
+    vec = learner.get_vec_normalize_env()
+    if vec is not None and vec.norm_obs:
+        vec.obs_rms.update(obs)  # the statistics start from the states the cloned policy visits
+    return clone_pid(learner, obs, expert, epochs, batch_size, vec.normalize_obs if vec is not None else None)
+
+
+def save_normalization(learner: BaseAlgorithm, folder: Path) -> None:
+    """``<folder>/TinyPhysics-v0/vecnormalize.pkl``, if the learner's env is normalised."""
+    vec = learner.get_vec_normalize_env()
+    if vec is not None:
+        atomic_write(folder / ENV_ID / NORMALIZATION, vec.save)
+
+
+def saved_normalization(model_path: Path) -> VecNormalize | None:
+    """The VecNormalize statistics saved beside a model (``TinyPhysics-v0/vecnormalize.pkl``, rl-zoo3's layout),
+    frozen for evaluation, or None."""
+    path = Path(model_path).parent / ENV_ID / NORMALIZATION
+    if not path.is_file():
+        return None
+    with open(path, "rb") as f:
+        vec = pickle.load(f)  # VecNormalize.load, without the env it would wrap: only its statistics are needed
+    vec.training, vec.norm_reward = False, False
+    return vec

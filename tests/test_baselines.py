@@ -1,0 +1,140 @@
+"""The baselines' head start (residual actors, PID cloning), normalisation, row budgets and data flags, on tiny budgets."""
+
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+from agc_zoo.main import app
+from conftest import DATA_DIR
+from stable_baselines3 import PPO
+from typer.testing import CliRunner
+
+from sb3_agc.algos.cloning import pid_rollouts
+from sb3_agc.controllers import controller_factory
+from sb3_agc.envs import TinyPhysicsVecEnv
+from sb3_agc.envs.controller import PolicyController
+from sb3_agc.errors import AGCError
+from sb3_agc.sim.rollout import evaluate
+from sb3_agc.sim.segments import read_segment
+from sb3_agc.zoo.baselines import head_start, policy_class, saved_normalization
+from sb3_agc.zoo.evaluation import load_trained, make_factory, policy_function
+from sb3_agc.zoo.registry import get_algo
+
+runner = CliRunner()
+ALGOS = ["PPO", "SAC", "TD3"]
+TINY = {
+    "PPO": ["n_envs:2", "n_steps:8", "batch_size:16", "n_epochs:1", "eval_freq:16"],
+    "SAC": ["n_envs:2", "batch_size:16", "gradient_steps:1", "eval_freq:16"],
+    "TD3": ["n_envs:2", "batch_size:16", "gradient_steps:1", "eval_freq:16"],
+}
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    """Training (four segments) and held-back (two others) folders."""
+    root = tmp_path_factory.mktemp("data")
+    files = sorted(DATA_DIR.glob("*.csv"))
+    for name, chosen in (("train", files[2:6]), ("eval", files[:2])):
+        (root / name).mkdir()
+        for f in chosen:
+            shutil.copy(f, root / name / f.name)
+    return root / "train", root / "eval"
+
+
+def train(tmp_path, algo: str, *options: str, params: tuple[str, ...] = ()):
+    args = ["train", algo, "-n", "32", "-f", str(tmp_path / "logs"), "--synthetic", "0", *options]
+    return runner.invoke(app, [*args, "-params", *TINY[algo], *params], catch_exceptions=False)
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_residual_policies_start_at_the_pid(algo, model, folders):
+    segments = [read_segment(f) for f in sorted(folders[1].glob("*.csv"))]
+    env = TinyPhysicsVecEnv(2, model=model, segments=segments)
+    learner = get_algo(algo)(policy_class(algo, "ResidualPolicy"), env, seed=0)
+    obs, expert = pid_rollouts(model, segments)
+    actions, _ = learner.predict(obs, deterministic=True)
+    np.testing.assert_allclose(actions[:, 0], np.clip(expert, -2, 2), atol=1e-5)
+    policy = evaluate(model, segments, lambda sim: PolicyController(sim, policy_function(learner)))
+    pid = evaluate(model, segments, controller_factory("pid"))
+    for ours, theirs in zip(policy, pid, strict=True):
+        assert ours["total_cost"] == pytest.approx(theirs["total_cost"], rel=1e-6)
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_cloning_the_pid_brings_a_plain_policy_to_it(algo, model, folders):
+    segments = [read_segment(f) for f in sorted(folders[1].glob("*.csv"))]
+    learner = get_algo(algo)("MlpPolicy", TinyPhysicsVecEnv(2, model=model, segments=segments), seed=0)
+    obs, expert = pid_rollouts(model, segments)
+    target = np.clip(expert, -2, 2)
+    before = np.abs(learner.predict(obs, deterministic=True)[0][:, 0] - target).mean()
+    head_start(learner, model, segments, epochs=20, batch_size=64)
+    after = np.abs(learner.predict(obs, deterministic=True)[0][:, 0] - target).mean()
+    assert after < 0.5 * before
+
+
+def test_a_residual_ppo_trains_on_the_data_flags_and_loads_with_sb3(tmp_path, folders):
+    train_dir, eval_dir = folders
+    result = train(tmp_path, "PPO", "-c", "PPO-residual", "--data", str(train_dir), "--eval-data", str(eval_dir))
+    assert result.exit_code == 0, result.output
+    run = tmp_path / "logs" / "ppo" / "TinyPhysics-v0_1"
+    args = yaml.safe_load((run / "TinyPhysics-v0" / "args.yml").read_text())
+    assert args["eval_data"] == str(eval_dir) and args["eval_segs"] == 2 and args["model_rows"] > 0
+    loaded = PPO.load(run / "TinyPhysics-v0.zip", device="cpu")
+    assert type(loaded.policy).__name__ == "ResidualPolicy"
+    stats = saved_normalization(run / "TinyPhysics-v0.zip")
+    assert stats is not None and stats.norm_obs is False and stats.ret_rms.count > 1  # rewards normalised, obs raw
+
+
+def test_normalisation_statistics_are_saved_and_used_in_eval(tmp_path, folders, model):
+    train_dir, eval_dir = folders
+    result = train(tmp_path, "PPO", "--data", str(train_dir), "--eval-data", str(eval_dir), params=("normalize:True",))
+    assert result.exit_code == 0, result.output
+    path = tmp_path / "logs" / "ppo" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip"
+    stats = saved_normalization(path)
+    assert stats is not None and stats.norm_obs and stats.obs_rms.count > 1
+    learner, segments = load_trained(path), [read_segment(sorted(eval_dir.glob("*.csv"))[0])]
+    obs, _ = pid_rollouts(model, segments)
+    assert not np.allclose(learner.predict(stats.normalize_obs(obs))[0], learner.predict(obs)[0])
+    evaluated = evaluate(model, segments, make_factory(str(path)))  # what agc-zoo eval plays
+    normalised = evaluate(model, segments, lambda sim: PolicyController(sim, policy_function(learner, stats)))
+    raw = evaluate(model, segments, lambda sim: PolicyController(sim, policy_function(learner)))
+    assert evaluated[0]["total_cost"] == normalised[0]["total_cost"] != raw[0]["total_cost"]
+    exported = runner.invoke(app, ["export", str(path), "--out", str(tmp_path / "p.onnx")])
+    assert exported.exit_code != 0 and "normalised observations" in str(exported.exception)
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_the_row_budget_stops_training(tmp_path, folders, algo):
+    train_dir, eval_dir = folders
+    options = ("-c", f"{algo}-residual", "--data", str(train_dir), "--eval-data", str(eval_dir), "--max-model-rows", "200")
+    result = train(tmp_path, algo, *options, "-n", "100000")
+    assert result.exit_code == 0, result.output
+    args = yaml.safe_load((tmp_path / "logs" / algo.lower() / "TinyPhysics-v0_1" / "TinyPhysics-v0" / "args.yml").read_text())
+    assert args["stopped_at_budget"] and 200 <= args["model_rows"] <= 200 + 2 and args["total_timesteps"] < 100000
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (["--eval-data", "/nonexistent"], "no such data folder"),
+        (["--data", "/nonexistent"], "no such data folder"),
+        (["--eval-data", "{train}"], "shares 4 segment(s)"),
+        (["-params", "normalize:maybe"], "normalize"),
+        (["-c", "PPO-residual", "-params", "normalize:True"], "ResidualPolicy reads the PID off raw observations"),
+        (["-params", "bc_epochs:-1"], "bc_epochs must be finite and at least 0"),
+        (["-params", "noise_type:normal", "noise_std:0.1"], "bad hyperparameter"),
+    ],
+)
+def test_bad_flags_give_one_line_errors(tmp_path, folders, options, message):
+    train_dir, eval_dir = folders
+    options = [o.format(train=train_dir) for o in options]
+    args = ["train", "PPO", "-n", "16", "-f", str(tmp_path / "logs"), "--data", str(train_dir), "--synthetic", "0"]
+    if "--eval-data" not in options:
+        args += ["--eval-data", str(eval_dir)]
+    if "-params" not in options:
+        options += ["-params", *TINY["PPO"]]
+    result = runner.invoke(app, [*args, *options])
+    assert isinstance(result.exception, AGCError), result.output  # agc-zoo prints it as one line and exits with 2
+    assert message in str(result.exception) and "\n" not in str(result.exception)
+    assert not (tmp_path / "logs" / "ppo" / "TinyPhysics-v0_1").exists()
