@@ -102,6 +102,12 @@ def test_normalisation_statistics_are_saved_and_used_in_eval(tmp_path, folders, 
     assert evaluated[0]["total_cost"] == normalised[0]["total_cost"] != raw[0]["total_cost"]
     exported = runner.invoke(app, ["export", str(path), "--out", str(tmp_path / "p.onnx")])
     assert exported.exit_code != 0 and "normalised observations" in str(exported.exception)
+    continued = train(
+        tmp_path, "PPO", "-i", str(path), "--data", str(train_dir), "--eval-data", str(eval_dir), params=("normalize:True",)
+    )
+    assert continued.exit_code == 0, continued.output
+    again = saved_normalization(tmp_path / "logs" / "ppo" / "TinyPhysics-v0_2" / "TinyPhysics-v0.zip")
+    assert again.obs_rms.count > stats.obs_rms.count  # -i goes on with the saved statistics
 
 
 @pytest.mark.parametrize("algo", ALGOS)
@@ -124,6 +130,7 @@ def test_the_row_budget_stops_training(tmp_path, folders, algo):
         (["-c", "PPO-residual", "-params", "normalize:True"], "ResidualPolicy reads the PID off raw observations"),
         (["-params", "bc_epochs:-1"], "bc_epochs must be finite and at least 0"),
         (["-params", "noise_type:normal", "noise_std:0.1"], "bad hyperparameter"),
+        (["-params", "noise_type:pink", "noise_std:0.1"], "noise_type must be one of"),
     ],
 )
 def test_bad_flags_give_one_line_errors(tmp_path, folders, options, message):
@@ -138,3 +145,8 @@ def test_bad_flags_give_one_line_errors(tmp_path, folders, options, message):
     assert isinstance(result.exception, AGCError), result.output  # agc-zoo prints it as one line and exits with 2
     assert message in str(result.exception) and "\n" not in str(result.exception)
     assert not (tmp_path / "logs" / "ppo" / "TinyPhysics-v0_1").exists()
+
+
+def test_the_baselines_keys_are_refused_for_a_search_learner(tmp_path):
+    result = runner.invoke(app, ["train", "agc", "-f", str(tmp_path), "-params", "normalize:True"])
+    assert isinstance(result.exception, AGCError) and "for PPO, SAC and TD3 only" in str(result.exception)

@@ -27,6 +27,7 @@ from sb3_agc.files import atomic_write
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.zoo.registry import get_algo
 
+BASELINE_KEYS = ("normalize", "noise_type", "noise_std", "bc_epochs", "bc_segments")
 NORMALIZATION = "vecnormalize.pkl"  # rl-zoo3's name, in the run's TinyPhysics-v0/ folder
 NOISES = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
 RESIDUAL = "ResidualPolicy"
@@ -36,6 +37,13 @@ def policy_class(algo: str, policy: str) -> Any:
     """What a config's ``policy`` names for ``algo``: the residual class of a baseline, else the name itself (the
     algorithm's own aliases resolve it)."""
     return RESIDUAL_POLICIES.get(get_algo(algo), policy) if policy == RESIDUAL else policy
+
+
+def check_baseline_keys(algo: str, hyperparams: dict[str, Any]) -> None:
+    """Refuse the baselines' keys for a search learner, which has its own PID cloning (``bc_steps``)."""
+    given = [key for key in BASELINE_KEYS if key in hyperparams]
+    if given and get_algo(algo) not in RESIDUAL_POLICIES:
+        raise AGCError(f"{', '.join(given)}: for PPO, SAC and TD3 only (a search learner clones the PID with bc_steps)")
 
 
 def normalize_kwargs(value: Any, gamma: float | None = None) -> dict[str, Any] | None:

@@ -26,6 +26,7 @@ from sb3_agc.sim.segments import Segment, list_segments, read_segment
 from sb3_agc.sim.synthetic import synthetic_segments
 from sb3_agc.zoo.baselines import (
     action_noise,
+    check_baseline_keys,
     check_residual,
     head_start,
     normalize_kwargs,
@@ -257,6 +258,7 @@ class Run:
         """The environments, the algorithm and the evaluation callback; the hyperparameters are checked first, then
         the run folder is created, and removed again if the algorithm rejects them."""
         self.kwargs = build_kwargs(self.algo, self.hyperparams)
+        check_baseline_keys(self.algo, self.hyperparams)
         self.normalization = normalize_kwargs(self.hyperparams.get("normalize"), self.kwargs.get("gamma"))
         check_residual(self.hyperparams.get("policy", "MlpPolicy"), self.normalization)
         noise = action_noise(self.hyperparams.get("noise_type"), self.hyperparams.get("noise_std"), 1)
