@@ -150,3 +150,12 @@ def test_bad_flags_give_one_line_errors(tmp_path, folders, options, message):
 def test_the_baselines_keys_are_refused_for_a_search_learner(tmp_path):
     result = runner.invoke(app, ["train", "agc", "-f", str(tmp_path), "-params", "normalize:True"])
     assert isinstance(result.exception, AGCError) and "for PPO, SAC and TD3 only" in str(result.exception)
+
+
+def test_bc_epochs_clones_the_pid_before_rl_and_records_its_loss(tmp_path, folders):
+    train_dir, eval_dir = folders
+    options = ("--data", str(train_dir), "--eval-data", str(eval_dir))
+    result = train(tmp_path, "SAC", *options, params=("bc_epochs:2", "bc_segments:2", "learning_starts:0"))
+    assert result.exit_code == 0, result.output
+    args = yaml.safe_load((tmp_path / "logs" / "sac" / "TinyPhysics-v0_1" / "TinyPhysics-v0" / "args.yml").read_text())
+    assert args["bc_loss"] > 0 and args["model_rows"] >= 2 * 480  # the cloned PID episodes count in the budget

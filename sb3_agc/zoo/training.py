@@ -255,8 +255,8 @@ class Run:
         return int(self.hyperparams["n_timesteps"])
 
     def build(self) -> BaseAlgorithm:
-        """The environments, the algorithm and the evaluation callback; the hyperparameters are checked first, then
-        the run folder is created, and removed again if the algorithm rejects them."""
+        """The environments, the algorithm, its callbacks and, with ``bc_epochs``, its PID cloning; the hyperparameters
+        are checked first, then the run folder is created, and removed again if the algorithm rejects them."""
         self.kwargs = build_kwargs(self.algo, self.hyperparams)
         check_baseline_keys(self.algo, self.hyperparams)
         self.normalization = normalize_kwargs(self.hyperparams.get("normalize"), self.kwargs.get("gamma"))
@@ -316,7 +316,8 @@ class Run:
         self.started = time.perf_counter()
         epochs = int(self.hyperparams.get("bc_epochs", 0))
         if epochs and self.trained_agent is None:
-            segments = SegmentPool(self.train_segments).sample(np.random.default_rng(self.seed), self.bc_segments)
+            count = int(self.hyperparams.get("bc_segments", 16))
+            segments = SegmentPool(self.train_segments).sample(np.random.default_rng(self.seed), count)
             batch_size = int(self.kwargs.get("batch_size", 256))
             self.bc_loss = head_start(self.model, self.physics, segments, epochs, batch_size)
         return self.model
@@ -345,10 +346,6 @@ class Run:
         """The budget so far, the continued runs' included: env steps, wall seconds and training model rows."""
         wall, rows = self.wall_before + time.perf_counter() - self.started, self.rows_before + self.physics.rows
         return {"total_timesteps": self.model.num_timesteps, "wall_s": wall, "model_rows": rows}
-
-    @property
-    def bc_segments(self) -> int:
-        return int(self.hyperparams.get("bc_segments", 16))
 
     @property
     def stopped_at_budget(self) -> bool:
