@@ -31,15 +31,20 @@ from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 
 MARKER = "<!-- everything below is written by bench/planning.py -->"
-METHODS = ["pid", "mcts", "paper", "guided-mcts-v1", "guided-mcts", "ablation-no-sampling", "ablation-no-rollouts"]
+METHODS = [
+    "pid",
+    "mcts",
+    "paper",
+    "guided-mcts-v1",
+    "guided-mcts-v2",
+    "guided-mcts",
+    "ablation-no-sampling",
+    "ablation-no-rollouts",
+]
 SWEEP = {
-    "plan": [0],
-    "smooth_cost": [0.0, 200.0],
-    "variance_cost": [0.0, 20.0],
-    "recentre": [False],
-    "simulations": [24, 64],
-    "sigma": [0.05, 0.2],
-    "knots": [2, 8],
+    "gauss_newton": [False],
+    "damping": [1.0, 0.01],
+    "sigma": [0.05],
 }
 
 

@@ -194,16 +194,21 @@ PRESETS["guided-mcts-v1"] = SearchConfig(
     choose="mean",
     temperature=0.3,
 )
-# The measured default (v2): v1's search, but a root child is a 10-step plan of offsets from the PID (a smooth
-# perturbation at 4 knots, its last offset held to the rollout's end) instead of one held offset, the played plan is
-# shifted by a step to warm-start the next control step, the 32 simulations come in 4 waves that each recentre the
-# draws on the softmax(Q / tau)-weighted mean plan with half the sigma (MPPI-style refinement), and every simulated
-# step pays penalties on its squared steer change (50) and on the predicted lateral acceleration's variance (20), in
-# cost units. 626 model rows per control step and segment. Chosen on 4 training segments (00100-00103, PID 78.31):
-# v1 65.69, plans without penalties 55.56, smooth 200 55.83, smooth 50 53.53, smooth 50 + variance 20 53.08.
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v1"].replace(
+# v2: v1's search, but a root child is a 10-step plan of offsets from the PID (a smooth perturbation at 4 knots, its
+# last offset held to the rollout's end), the played plan is shifted by a step to warm-start the next control step,
+# the 32 simulations come in 4 waves that each recentre the draws on the softmax(Q / tau)-weighted mean plan with half
+# the sigma (MPPI-style refinement), and every simulated step pays penalties on its squared steer change (50) and on
+# the predicted lateral acceleration's variance (20), in cost units. 626 model rows per control step and segment.
+# Chosen on 4 training segments (00100-00103, PID 78.31): v1 65.69, plans without penalties 55.56, smooth 200 55.83,
+# smooth 50 53.53, smooth 50 + variance 20 53.08.
+PRESETS["guided-mcts-v2"] = PRESETS["guided-mcts-v1"].replace(
     plan=10, knots=4, simulations=32, wave=8, recentre=True, sigma=0.1, smooth_cost=50.0, variance_cost=20.0
 )
+# The measured default: v2 plus Gauss-Newton refinement between waves (each later wave's first two children are the
+# damped Gauss-Newton plan of a linear model of the children's residuals, at full and half step, and its draws centre
+# on it). Same 626 rows. On the same 4 training segments: 52.43 against v2's 53.08 (12.86 against 13.96 on the
+# noise-free, expected-value plant, where the PID scores 58.19).
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v2"].replace(gauss_newton=True)
 
 
 def preset(name: str, **changes) -> SearchConfig:
