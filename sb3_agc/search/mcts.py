@@ -14,8 +14,8 @@ from sb3_agc.envs.task import ControlTask
 from sb3_agc.errors import AGCError
 from sb3_agc.search.config import SearchConfig
 from sb3_agc.search.tree import Trees
-from sb3_agc.sim.batch import JERK_WEIGHT, LATACCEL_WEIGHT, BatchSim
-from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX, STEER_RANGE
+from sb3_agc.sim.batch import BatchSim, step_weights
+from sb3_agc.sim.constants import STEER_RANGE
 from sb3_agc.sim.twin import twin_of
 
 PolicyFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> mean actions [rows]
@@ -328,16 +328,14 @@ class GuidedMCTS:
         cfg = self.config
         t0 = sim.t - steps
         at = np.arange(t0, sim.t)
-        inside = ((at >= CONTROL_START_IDX) & (at < COST_END_IDX)).astype(np.float64)
-        jerk = inside * (at > CONTROL_START_IDX)
+        lataccel, jerk = step_weights(at)
         m, prev = sim.lataccel[:, t0 : sim.t], sim.lataccel[:, t0 - 1 : sim.t - 1]
         var = np.stack(variances, axis=1)
         target = sim.data.target[sim.seg[:, None], at[None]]
-        spread = LATACCEL_WEIGHT * inside + JERK_WEIGHT * jerk + cfg.variance_cost
         terms = [
-            np.sqrt(LATACCEL_WEIGHT * inside) * (target - m),
-            np.sqrt(JERK_WEIGHT * jerk) * (m - prev),
-            np.sqrt(spread * np.maximum(var, 0.0)),
+            np.sqrt(lataccel) * (target - m),
+            np.sqrt(jerk) * (m - prev),
+            np.sqrt((lataccel + jerk + cfg.variance_cost) * np.maximum(var, 0.0)),
             np.sqrt(cfg.smooth_cost) * np.diff(sim.action[:, t0 - 1 : sim.t], axis=1),
         ]
         out = np.zeros((len(m), 4, levels))

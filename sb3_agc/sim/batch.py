@@ -26,6 +26,13 @@ LATACCEL_WEIGHT = LAT_ACCEL_COST_MULTIPLIER * 100 / (COST_END_IDX - CONTROL_STAR
 JERK_WEIGHT = 100 / (COST_END_IDX - CONTROL_START_IDX - 1) / DEL_T**2
 
 
+def step_weights(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lataccel and jerk weights of each step's share of the official total cost: zero outside the cost window,
+    and no jerk on its first step (the weights :meth:`BatchSim.step_cost` applies)."""
+    inside = (steps >= CONTROL_START_IDX) & (steps < COST_END_IDX)
+    return LATACCEL_WEIGHT * inside, JERK_WEIGHT * (inside & (steps > CONTROL_START_IDX))
+
+
 class State(NamedTuple):
     """The vehicle state handed to a controller (arrays in the batched form, floats in the official one)."""
 

@@ -27,12 +27,10 @@ import torch.nn.functional as F
 from torch import nn
 
 from sb3_agc.errors import AGCError
-from sb3_agc.sim.batch import JERK_WEIGHT, LATACCEL_WEIGHT, BatchSim
+from sb3_agc.sim.batch import BatchSim, step_weights
 from sb3_agc.sim.constants import (
     BINS,
     CONTEXT_LENGTH,
-    CONTROL_START_IDX,
-    COST_END_IDX,
     LATACCEL_RANGE,
     MAX_ACC_DELTA,
     TEMPERATURE,
@@ -314,7 +312,8 @@ def twin_of(model: PhysicsModel, device: str = "auto") -> TorchPhysicsModel:
 def step_costs(rollout: Rollout, t: int) -> torch.Tensor:
     """Each step's expected share of the official total cost, ``[b, H]``, for a rollout that starts at step ``t``
     (zero outside the cost window, and no jerk on its first step, as :meth:`BatchSim.expected_step_cost`)."""
-    steps = torch.arange(t, t + rollout.lataccel.shape[1], device=rollout.lataccel.device)
-    inside = ((steps >= CONTROL_START_IDX) & (steps < COST_END_IDX)).to(rollout.lataccel.dtype)
-    jerk = inside * (steps > CONTROL_START_IDX).to(rollout.lataccel.dtype)
-    return LATACCEL_WEIGHT * inside * rollout.lataccel_cost + JERK_WEIGHT * jerk * rollout.jerk_cost
+    like = rollout.lataccel
+    lataccel, jerk = (
+        torch.as_tensor(w, dtype=like.dtype, device=like.device) for w in step_weights(np.arange(t, t + like.shape[1]))
+    )
+    return lataccel * rollout.lataccel_cost + jerk * rollout.jerk_cost
