@@ -37,14 +37,14 @@ METHODS = [
     "paper",
     "guided-mcts-v1",
     "guided-mcts-v2",
+    "guided-mcts-v3",
     "guided-mcts",
     "ablation-no-sampling",
     "ablation-no-rollouts",
 ]
 SWEEP = {
-    "gauss_newton": [False],
-    "damping": [1.0, 0.01],
-    "sigma": [0.05],
+    "nearest_tokens": [False],
+    "horizon": [17],
 }
 
 

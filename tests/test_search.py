@@ -146,7 +146,16 @@ def test_settings_are_checked():
         SearchConfig(depth=0)
     with pytest.raises(AGCError, match="needs a policy"):
         GuidedMCTS(SearchConfig(prior="policy"))
-    assert set(PRESETS) >= {"paper", "guided-mcts", "guided-mcts-v1", "mcts", "ablation-no-sampling", "ablation-no-rollouts"}
+    assert set(PRESETS) >= {
+        "paper",
+        "guided-mcts",
+        "guided-mcts-v1",
+        "guided-mcts-v2",
+        "guided-mcts-v3",
+        "mcts",
+        "ablation-no-sampling",
+        "ablation-no-rollouts",
+    }
 
 
 def test_plans_warm_start_from_the_played_plan_shifted_by_one_step(task):
@@ -191,6 +200,30 @@ def test_residuals_square_sum_to_minus_each_childs_return(task):
     result = search.search(task)
     assert (result.visits == 1).all()  # one child per simulation: each Q is one return
     np.testing.assert_allclose((search.residuals[:, 1:9] ** 2).sum(axis=2), -result.q, rtol=1e-12, atol=1e-12)
+
+
+def test_nearest_tokens_keep_the_expected_path_on_the_sampled_mean(task):
+    """Fed back as the official tokenizer's token (the bin at or above the value), an expected-value PID rollout drifts
+    above the mean of sampled ones; fed back as the nearest token, it stays near it (states at three times, steps 5-15
+    of each rollout)."""
+    samples, rng = 256, np.random.default_rng(0)
+    walker = task.branch(np.arange(len(task)), rng)  # the fixture stays where it is
+    drift = {False: [], True: []}
+    for stop in (150, 250, 350):
+        while walker.sim.t < stop:
+            walker.step(walker.expert_action())
+        sampled = walker.branch(np.repeat(np.arange(len(task)), samples), rng)
+        expected = {n: walker.branch(np.arange(len(task)), rng, expected=True, nearest=n) for n in (False, True)}
+        for step in range(15):
+            for branch in (sampled, *expected.values()):
+                branch.step(branch.expert_action())
+            mean = sampled.sim.current.reshape(len(task), samples).mean(axis=1)
+            for nearest, branch in expected.items():
+                if step >= 5:
+                    drift[nearest].append(branch.sim.current - mean)
+    official, nearest = np.mean(drift[False]), np.mean(drift[True])
+    assert official > 0.01
+    assert abs(nearest) < official / 3
 
 
 def test_gauss_newton_step_minimises_an_exactly_linear_model():

@@ -33,4 +33,4 @@ TinyPhysics-v0:
   vf_coef: 0.5
   l2_coef: 0.0001
   bc_steps: 0
-  search_kwargs: {horizon: 17, hold: 5, wave: 16, transitions: expected, warm_start: true, include_prior: true, expected_cost: true}
+  search_kwargs: {horizon: 17, hold: 5, wave: 16, transitions: expected, nearest_tokens: false, warm_start: true, include_prior: true, expected_cost: true}

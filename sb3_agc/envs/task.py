@@ -76,6 +76,8 @@ class ControlTask:
         self.sim.step(np.asarray(action, dtype=np.float64).reshape(len(self)), uniforms)
         return -self.sim.step_cost(t)
 
-    def branch(self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False, model=None) -> "ControlTask":
+    def branch(
+        self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False, model=None, nearest: bool = False
+    ) -> "ControlTask":
         """Copies of the chosen rows (repeats allowed) that draw from ``rng``; see :meth:`BatchSim.branch`."""
-        return ControlTask(self.sim.branch(rows, rng, expected, model), self.pid.take(rows))
+        return ControlTask(self.sim.branch(rows, rng, expected, model, nearest), self.pid.take(rows))

@@ -46,6 +46,10 @@ class SearchConfig:
     :param transitions: how the search's simulated steps pick the next lateral acceleration: ``sample`` (a token
         drawn as the simulator does) or ``expected`` (the expectation of the clipped prediction, so that a return is a
         deterministic function of the actions and one rollout per child compares children without sampling noise)
+    :param nearest_tokens: an expected-value branch feeds each expected value back into the model's history as its
+        nearest token; false: as the official tokenizer's, the bin at or above the value (v1 and v2), half a bin
+        high on average, which the model carries forward: such a path drifts above the sampled plant's mean, by about
+        0.01 after 2 steps and 0.03 after 15, and the planner undershoots
     :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous
         search chose, and offer that previous plan as a candidate (after the prior's own action with
         ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
@@ -98,6 +102,7 @@ class SearchConfig:
     include_prior: bool = False
     expected_cost: bool = False
     transitions: str = "sample"
+    nearest_tokens: bool = True
     warm_start: bool = False
     refine: bool = False
     plan: int = 0
@@ -193,6 +198,7 @@ PRESETS["guided-mcts-v1"] = SearchConfig(
     expected_cost=True,
     choose="mean",
     temperature=0.3,
+    nearest_tokens=False,
 )
 # v2: v1's search, but a root child is a 10-step plan of offsets from the PID (a smooth perturbation at 4 knots, its
 # last offset held to the rollout's end), the played plan is shifted by a step to warm-start the next control step,
@@ -204,11 +210,16 @@ PRESETS["guided-mcts-v1"] = SearchConfig(
 PRESETS["guided-mcts-v2"] = PRESETS["guided-mcts-v1"].replace(
     plan=10, knots=4, simulations=32, wave=8, recentre=True, sigma=0.1, smooth_cost=50.0, variance_cost=20.0
 )
-# The measured default: v2 plus Gauss-Newton refinement between waves (each later wave's first two children are the
-# damped Gauss-Newton plan of a linear model of the children's residuals, at full and half step, and its draws centre
-# on it). Same 626 rows. On the same 4 training segments: 52.43 against v2's 53.08 (12.86 against 13.96 on the
-# noise-free, expected-value plant, where the PID scores 58.19).
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v2"].replace(gauss_newton=True)
+# v3: v2 plus Gauss-Newton refinement between waves (each later wave's first two children are the damped Gauss-Newton
+# plan of a linear model of the children's residuals, at full and half step, and its draws centre on it). Same 626
+# rows. On the same 4 training segments: 52.43 against v2's 53.08 (12.86 against 13.96 on the noise-free plant).
+PRESETS["guided-mcts-v3"] = PRESETS["guided-mcts-v2"].replace(gauss_newton=True)
+# The measured default: v3 with the expected-value branches' values fed back as their nearest tokens (v1-v3 fed them
+# back as the official tokenizer's, half a bin high, and their paths drifted above the sampled plant's mean) and
+# rollouts of 12 steps instead of 20. 380 model rows per control step and segment. On the 4 training segments:
+# nearest tokens 50.32 (v3 52.43); then horizon 9 (12 steps in all) 49.75, horizon 6 50.16; twice the simulations at
+# horizon 17 (1,250 rows) 50.09: more search does not buy more here.
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v3"].replace(nearest_tokens=True, horizon=9)
 
 
 def preset(name: str, **changes) -> SearchConfig:

@@ -260,7 +260,7 @@ class GuidedMCTS:
         tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
         first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
         model = twin_of(task.sim.model, cfg.device) if cfg.backend == "torch" else None
-        branch = task.branch(tree_of, self.rng.spawn(1)[0], cfg.transitions == "expected", model)  # its tokens per row
+        branch = task.branch(tree_of, self.rng.spawn(1)[0], cfg.transitions == "expected", model, cfg.nearest_tokens)
         node = np.zeros(len(sims), dtype=np.int64)
         ordinal = np.zeros(len(sims), dtype=np.int64)
         offsets = np.zeros((len(tree_of), 1))

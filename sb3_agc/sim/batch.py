@@ -17,6 +17,7 @@ from sb3_agc.sim.constants import (
     STEER_RANGE,
     TEMPERATURE,
     encode,
+    nearest_token,
 )
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import SegmentBatch
@@ -88,6 +89,7 @@ class BatchSim:
         self.t = CONTEXT_LENGTH
         self.rng: np.random.Generator | None = None
         self.expected = False  # a branch may step on expected values instead of sampled tokens
+        self.nearest = False  # an expected-value branch may feed its values back as their nearest tokens
         self.probs: np.ndarray | None = None  # the last step's token distribution
 
     def __len__(self) -> int:
@@ -142,7 +144,7 @@ class BatchSim:
             pred = np.clip(BINS[token], current - MAX_ACC_DELTA, current + MAX_ACC_DELTA)
         new = pred if t >= CONTROL_START_IDX else d.target[s, t]
         self.lataccel[:, t] = new
-        self.tokens[:, t] = encode(new)
+        self.tokens[:, t] = nearest_token(new) if self.expected and self.nearest else encode(new)
         self.t += 1
         return new
 
@@ -197,7 +199,9 @@ class BatchSim:
         total_cost = lataccel_cost * LAT_ACCEL_COST_MULTIPLIER + jerk_cost
         return {"lataccel_cost": lataccel_cost, "jerk_cost": jerk_cost, "total_cost": total_cost}
 
-    def branch(self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False, model=None) -> "BatchSim":
+    def branch(
+        self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False, model=None, nearest: bool = False
+    ) -> "BatchSim":
         """A new batch holding copies of the chosen rows (repeats allowed) that draws from ``rng``.
 
         The branch shares the read-only segment data; its histories are its own, and it never advances the segments'
@@ -205,6 +209,9 @@ class BatchSim:
         never shows, are replaced in its action history by the controller's own warm-up outputs (:attr:`requested`).
 
         :param expected: step on the expected next lateral acceleration instead of a sampled token (deterministic)
+        :param nearest: with ``expected``, each expected value enters the model's history as its nearest token, not
+            the official tokenizer's (the bin at or above it, half a bin high on average: along an expected-value
+            rollout the bias feeds back into the model and the path drifts above the sampled plant's mean)
         :param model: the model the branch steps with (default: this batch's); anything with
             :meth:`PhysicsModel.logits`, such as the torch twin's :class:`~sb3_agc.sim.twin.TorchPhysicsModel`
         """
@@ -218,4 +225,5 @@ class BatchSim:
         new.tokens = self.tokens[rows]
         new.rng = rng
         new.expected = expected
+        new.nearest = nearest
         return new

@@ -21,3 +21,9 @@ BINS = np.linspace(LATACCEL_RANGE[0], LATACCEL_RANGE[1], VOCAB_SIZE)  # float64,
 def encode(lataccel: np.ndarray) -> np.ndarray:
     """Tokenize lateral accelerations exactly as the official tokenizer does."""
     return np.digitize(np.clip(lataccel, *LATACCEL_RANGE), BINS, right=True)
+
+
+def nearest_token(lataccel: np.ndarray) -> np.ndarray:
+    """The token whose bin value is nearest. The official tokenizer picks the bin at or above a value: exact for
+    sampled values (bin values, unless the step's clip moved them), but half a bin high on average for any other."""
+    return np.rint((np.clip(lataccel, *LATACCEL_RANGE) - LATACCEL_RANGE[0]) / (BINS[1] - BINS[0])).astype(np.int64)
