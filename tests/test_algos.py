@@ -164,3 +164,45 @@ def test_models_saved_without_the_optimizer_state_still_load(name):
 
     model = get_algo(name).load(ROOT / "zoo_results" / "models" / name / "TinyPhysics-v0.zip", device="cpu")
     assert model.policy.optimizer.state_dict()["state"] == {}  # a fresh optimizer, as those models were saved
+
+
+def test_dagger_rows_play_the_student_while_the_search_labels_their_states(model, segment_files):
+    import torch as th
+
+    from sb3_agc.algos.alphago_control.collector import search_episode
+    from sb3_agc.algos.alphago_control.policies import pid_action
+    from sb3_agc.envs.task import ControlTask
+    from sb3_agc.search import GuidedMCTS, preset
+    from sb3_agc.sim.segments import read_segment
+
+    segments = [read_segment(f) for f in segment_files[:2]]
+    student = lambda obs: pid_action(th.as_tensor(obs)).numpy().reshape(-1) + 0.5  # noqa: E731  (the PID, offset)
+    config = preset("guided-mcts", simulations=4, wave=4, horizon=2, plan=3, knots=2)
+    episode = list(search_episode(model, segments, GuidedMCTS(config), 8, student, np.array([True, False])))
+    task = ControlTask.start(model, segments)
+    student_rewards = np.array([task.step(task.expert_action() + 0.5) for _ in range(8)])
+    rewards = np.array([r for _, r in episode])
+    np.testing.assert_allclose(rewards[:, 0], student_rewards[:, 0], rtol=1e-5)  # the played row follows the student
+    assert not np.allclose(rewards[:, 1], student_rewards[:, 1], rtol=1e-2)  # the other follows the search
+    for batch, _ in episode:  # and the search labels both rows' states
+        np.testing.assert_allclose(batch.target.sum(axis=1), 1.0, rtol=1e-6)
+
+
+def test_feature_noise_jitters_only_the_past_lateral_accelerations(env):
+    import torch as th
+
+    from sb3_agc.algos.alphago_control.alphago_control import jitter_history
+    from sb3_agc.envs.features import OBS_SIZE, PAST_LATACCEL
+
+    obs = th.zeros(4000, OBS_SIZE)
+    noisy = jitter_history(obs, 0.05)
+    assert (obs == 0).all()  # a new tensor: the buffer's observations stay clean
+    others = th.ones(OBS_SIZE, dtype=th.bool)
+    others[PAST_LATACCEL] = False
+    assert (noisy[:, others] == 0).all() and PAST_LATACCEL == slice(251, 301)
+    assert abs(noisy[:, PAST_LATACCEL].std().item() - 0.05) < 0.002
+    learnt = [AlphaGoControl("MlpPolicy", env, seed=0, feature_noise=f, **TINY["AlphaGoControl"]).learn(16) for f in (0, 0.1)]
+    clean, jittered = (m.policy.state_dict() for m in learnt)
+    assert any((clean[k] != jittered[k]).any() for k in clean)
+    with pytest.raises(ValueError, match="policy_play"):
+        AlphaGoControl("MlpPolicy", env, policy_play=1.5)

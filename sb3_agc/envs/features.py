@@ -36,6 +36,7 @@ HISTORY = 50
 OBS_SIZE = 5 + 4 * PLAN_STEPS + 2 * HISTORY + 3
 V_SCALE = 1 / 30
 INTEGRAL_SCALE = 1 / 10
+PAST_LATACCEL = slice(5 + 4 * PLAN_STEPS + HISTORY, 5 + 4 * PLAN_STEPS + 2 * HISTORY)  # the columns 251:301
 
 
 def observation(target, current, state, future, past_action, past_lataccel, integral, prev_error) -> np.ndarray:

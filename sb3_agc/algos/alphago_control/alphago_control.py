@@ -15,6 +15,7 @@ from stable_baselines3.common.utils import safe_mean
 from sb3_agc.algos.alphago_control.collector import ReplayBuffer, policy_mean, policy_value, search_episode
 from sb3_agc.algos.alphago_control.policies import ResidualPolicy
 from sb3_agc.algos.alphago_control.ray_collector import RayCollector
+from sb3_agc.envs.features import PAST_LATACCEL
 from sb3_agc.envs.pool import SegmentPool
 from sb3_agc.envs.task import EPISODE_STEPS, ControlTask
 from sb3_agc.errors import AGCError
@@ -22,6 +23,14 @@ from sb3_agc.search import GuidedMCTS, SearchConfig
 from sb3_agc.sim.model import PhysicsModel
 
 SelfAlphaGoControl = TypeVar("SelfAlphaGoControl", bound="AlphaGoControl")
+
+
+def jitter_history(obs: th.Tensor, std: float) -> th.Tensor:
+    """``obs`` with N(0, std^2) noise on its past lateral accelerations (``PAST_LATACCEL``), so that the student does
+    not lean on a history as clean as the search's states were."""
+    noisy = obs.clone()
+    noisy[:, PAST_LATACCEL] += std * th.randn_like(noisy[:, PAST_LATACCEL])
+    return noisy
 
 
 class AlphaGoControl(BaseAlgorithm):
@@ -32,6 +41,15 @@ class AlphaGoControl(BaseAlgorithm):
     root value) in a replay buffer, and trains the policy for ``n_epochs`` on
 
         - sum_i pi_MCTS(a_i | s) log pi_theta(a_i | s) + vf_coef (V(s) - z)^2 - ent_coef H + l2_coef |theta|^2.
+
+    Q is minus the discounted cost ahead, in the official total cost's units (each step's share of it), so the
+    temperature tau is in cost units too: two root children whose Q differ by tau get target weights a factor e apart.
+
+    With ``policy_play`` > 0 the collection is DAgger-style: from the second iteration on, that share of each
+    iteration's segments plays the current policy's mean action while the search still labels every state, so the
+    student learns from the states it reaches itself, not only from the search's. ``feature_noise`` adds Gaussian
+    noise to the past lateral accelerations of the training observations, its std annealed linearly to a tenth of
+    ``feature_noise`` over the run.
 
     The search prior starts as the PID (the human prior); with ``prior_handover`` > 0 the proposals' centre moves to
     the policy's mean from that iteration on (the rollouts below the root stay as configured). ``bc_steps``
@@ -64,6 +82,9 @@ class AlphaGoControl(BaseAlgorithm):
     :param guided_tree: only the root widens; levels below it play the rollout policy
     :param prior_handover: the iteration from which the policy's mean is the proposals' centre (0: never)
     :param bc_steps: gradient steps of PID behaviour cloning before the first iteration
+    :param policy_play: the share of each iteration's segments (from the second iteration) that play the policy
+        while the search labels their states (DAgger); 0: the search plays every segment
+    :param feature_noise: the std of the noise on the past lateral accelerations in training (m/s^2), at the start
     :param search_kwargs: further search settings
     :param ray_actors: search on this many Ray actors (the ``[ray]`` extra), ``n_workers`` segments each per
         iteration, instead of in this process (0); the same seed and actor count give the same weights
@@ -106,6 +127,8 @@ class AlphaGoControl(BaseAlgorithm):
         guided_tree: bool = True,
         prior_handover: int = 0,
         bc_steps: int = 0,
+        policy_play: float = 0.0,
+        feature_noise: float = 0.0,
         search_kwargs: dict[str, Any] | None = None,
         ray_actors: int = 0,
         ray_address: str | None = None,
@@ -118,7 +141,9 @@ class AlphaGoControl(BaseAlgorithm):
     ):
         counts = {"batch_size": batch_size, "buffer_size": buffer_size, "n_workers": n_workers, "episode_steps": episode_steps}
         amounts = {"n_epochs": n_epochs, "bc_steps": bc_steps, "prior_handover": prior_handover, "ent_coef": ent_coef}
-        amounts |= {"vf_coef": vf_coef, "l2_coef": l2_coef, "ray_actors": ray_actors}
+        amounts |= {"vf_coef": vf_coef, "l2_coef": l2_coef, "ray_actors": ray_actors, "feature_noise": feature_noise}
+        if not 0 <= policy_play <= 1:
+            raise ValueError(f"policy_play must be in [0, 1], not {policy_play!r}")
         for bound, values in ((1, counts), (0, amounts)):
             for name, value in values.items():
                 if value < bound:
@@ -158,6 +183,8 @@ class AlphaGoControl(BaseAlgorithm):
         self.guided_tree = guided_tree
         self.prior_handover = prior_handover
         self.bc_steps = bc_steps
+        self.policy_play = policy_play
+        self.feature_noise = feature_noise
         self.search_kwargs = dict(search_kwargs or {})
         self.ray_actors = ray_actors
         self.ray_address = ray_address
@@ -279,6 +306,8 @@ class AlphaGoControl(BaseAlgorithm):
             obs, actions, target, value = (
                 th.as_tensor(getattr(batch, f), device=self.device) for f in ("obs", "actions", "target", "value")
             )
+            if self.feature_noise:
+                obs = jitter_history(obs, self.feature_noise * (0.1 + 0.9 * self._current_progress_remaining))
             distribution = self.policy.get_distribution(obs).distribution  # Normal over the one steer dimension
             log_prob = distribution.log_prob(actions)  # [n, M] by broadcasting the mean and std over the root actions
             policy_loss = -(target * log_prob).sum(dim=1).mean()
@@ -338,11 +367,12 @@ class AlphaGoControl(BaseAlgorithm):
         rows_before = model.rows
         segments = pool.sample(self.rng, self.n_workers * max(1, self.ray_actors))
         steps = min(self.episode_steps, -(-(total_timesteps - self.num_timesteps) // len(segments)))  # the budget's end
+        played = np.arange(len(segments)) < (round(self.policy_play * len(segments)) if self.iterations else 0)
         if self.ray_actors:
-            episode, spent = self._ray_collector(model).episode(self.search_config(), self.policy, segments, steps)
+            episode, spent = self._ray_collector(model).episode(self.search_config(), self.policy, segments, steps, played)
             model.count(**spent)  # the actors' rows count as the learner's model's, as its callbacks and budgets read it
         else:
-            episode = search_episode(model, segments, self._make_search(), steps)
+            episode = search_episode(model, segments, self._make_search(), steps, self.policy_mean, played)
         returns = np.zeros(len(segments))
         for batch, rewards in episode:
             self.replay_buffer.add(batch)

@@ -65,28 +65,36 @@ class ReplayBuffer:
         return SearchBatch(*(getattr(self.data, f)[rows] for f in ("obs", "actions", "target", "value")))
 
 
-def search_step(task: ControlTask, search) -> tuple[SearchBatch, np.ndarray]:
-    """Search every row of ``task``, play the chosen actions, and return the distillation targets and the rewards."""
+def search_step(task: ControlTask, search, student=None, played: np.ndarray | None = None) -> tuple[SearchBatch, np.ndarray]:
+    """Search every row of ``task``, play the chosen actions, and return the distillation targets and the rewards.
+
+    :param student: a policy's mean action (observations -> actions); the rows in ``played`` play it instead of the
+        search's choice, so that the search labels the states the student itself reaches (DAgger)
+    :param played: which rows play ``student``
+    """
     obs = task.observe()
     result = search.search(task)
+    action = result.action if student is None or not played.any() else np.where(played, student(obs), result.action)
     batch = SearchBatch(
         obs,
         np.nan_to_num(result.actions).astype(np.float32),
         result.target.astype(np.float32),
         result.value.astype(np.float32),
     )
-    return batch, task.step(result.action)
+    return batch, task.step(action)
 
 
 Steps = Iterator[tuple[SearchBatch, np.ndarray]]
 
 
-def search_episode(model: PhysicsModel, segments: list[Segment], search, steps: int) -> Steps:
+def search_episode(
+    model: PhysicsModel, segments: list[Segment], search, steps: int, student=None, played: np.ndarray | None = None
+) -> Steps:
     """``steps`` control steps of search over ``segments`` from their first control step, one :func:`search_step`
-    (the distillation targets and the rewards) at a time."""
+    (the distillation targets and the rewards) at a time; ``student`` and ``played`` as there."""
     task = ControlTask.start(model, segments)
     for _ in range(steps):
-        yield search_step(task, search)
+        yield search_step(task, search, student, played)
 
 
 def policy_mean(policy: ActorCriticPolicy, obs: np.ndarray) -> np.ndarray:

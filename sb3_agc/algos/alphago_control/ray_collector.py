@@ -41,15 +41,18 @@ class SearchWorker:
     def __init__(self, model_path: Path, threads: int):
         self.model = PhysicsModel(model_path, threads)
 
-    def episode(self, config: SearchConfig, policy: dict, segments: list[Segment], steps: int) -> tuple[Episode, dict]:
-        """The local collector's episode (:func:`search_episode`) over ``segments``, with the learner's policy.
+    def episode(
+        self, config: SearchConfig, policy: dict, segments: list[Segment], steps: int, played: np.ndarray
+    ) -> tuple[Episode, dict]:
+        """The local collector's episode (:func:`search_episode`) over ``segments``, with the learner's policy, which
+        the segments in ``played`` play (DAgger).
 
         :return: the episode's steps and the model calls and rows they cost
         """
         net = rebuild(policy)
         search = GuidedMCTS(config, policy=partial(policy_mean, net), value=partial(policy_value, net))
         before = self.model.stats()
-        episode = list(search_episode(self.model, segments, search, steps))
+        episode = list(search_episode(self.model, segments, search, steps, partial(policy_mean, net), played))
         return episode, {k: v - before[k] for k, v in self.model.stats().items()}
 
 
@@ -78,18 +81,20 @@ class RayCollector:
         self.actors = start_actors(SearchWorker, (Path(model_path).resolve(), 1), actors, num_gpus=gpus)
 
     def episode(
-        self, config: SearchConfig, policy: ActorCriticPolicy, segments: list[Segment], steps: int
+        self, config: SearchConfig, policy: ActorCriticPolicy, segments: list[Segment], steps: int, played: np.ndarray
     ) -> tuple[Episode, dict[str, int]]:
-        """Search ``segments``, split evenly over the actors in order, for ``steps`` control steps.
+        """Search ``segments``, split evenly over the actors in order, for ``steps`` control steps; the segments in
+        ``played`` play the policy's action instead of the search's.
 
         An actor that dies costs only its part, which Ray searches again on the restarted actor, with the same result.
 
         :return: the merged episode and the model calls and rows it cost
         """
         share = -(-len(segments) // len(self.actors))
-        parts = [segments[i : i + share] for i in range(0, len(segments), share)]
         shipped = self.ray.put(snapshot(policy))  # once for all the actors
-        found = list(map_actors(self.actors, "episode", [(config, shipped, part, steps) for part in parts]))
+        starts = range(0, len(segments), share)
+        tasks = [(config, shipped, segments[i : i + share], steps, played[i : i + share]) for i in starts]
+        found = list(map_actors(self.actors, "episode", tasks))
         spent = {k: sum(counts[k] for _, counts in found) for k in ("model_calls", "model_rows")}
         return merge([episode for episode, _ in found]), spent
 
