@@ -6,6 +6,11 @@ On the expected-value plant every step's lateral acceleration is the expectation
 a sampled token (what the search's ``transitions=expected`` branches plan on). The gap between the two costs is what
 the sampling noise costs this controller: a planner that is near-optimal on its own model can still lose much of
 its gain to the noise.
+
+On the sampled plant it also prints the noise floor of the controller's run: the cost of each step's own token
+variance, in the lataccel and the jerk term. No controller removes it: a step's steer moves the next steps' lateral
+acceleration, not its own (the model's response to this step's steer is about 0 in the same step, 0.5 one step
+later, 0.8 two steps later), so each step's sampling noise lands in the cost as drawn.
 """
 
 import argparse
@@ -15,9 +20,9 @@ import numpy as np
 from sb3_agc.controllers import controller_factory
 from sb3_agc.search import Planner, preset
 from sb3_agc.sim.assets import resolve_model, resolve_segments
-from sb3_agc.sim.batch import BatchSim
+from sb3_agc.sim.batch import BatchSim, step_weights
+from sb3_agc.sim.constants import COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.rollout import rollout
 from sb3_agc.sim.segments import Segment, SegmentBatch, read_segment
 from sb3_agc.zoo.training import parse_params
 
@@ -26,7 +31,12 @@ def costs(model: PhysicsModel, segments: list, method: str, settings: dict, expe
     sim = BatchSim(model, SegmentBatch.stack([s if isinstance(s, Segment) else read_segment(s) for s in segments]))
     sim.expected = expected
     controller = controller_factory("pid")(sim) if method == "pid" else Planner(sim, preset(method, **settings))
-    return {k: float(np.mean(v)) for k, v in rollout(sim, controller).costs().items()}
+    floor = np.zeros(len(sim))
+    while sim.t < COST_END_IDX:
+        sim.step(np.asarray(controller.update(*sim.inputs()), dtype=np.float64))
+        lataccel, jerk = step_weights(np.array([sim.t - 1]))
+        floor += (lataccel + jerk) * sim.step_variance()  # the step's own variance in both terms
+    return {**{k: float(np.mean(v)) for k, v in sim.costs().items()}, "floor": float(np.mean(floor))}
 
 
 def main() -> None:
@@ -44,7 +54,8 @@ def main() -> None:
         c = costs(model, segments, args.method, settings, expected)
         print(
             f"{args.method} on the {plant} plant, {len(segments)} segments: total {c['total_cost']:.2f} "
-            f"(lataccel {c['lataccel_cost']:.3f}, jerk {c['jerk_cost']:.2f})",
+            f"(lataccel {c['lataccel_cost']:.3f}, jerk {c['jerk_cost']:.2f})"
+            + ("" if expected else f"; noise floor {c['floor']:.2f} ({c['floor'] / c['total_cost']:.3f} of it)"),
             flush=True,
         )
 
