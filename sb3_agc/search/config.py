@@ -47,7 +47,7 @@ class SearchConfig:
         drawn as the simulator does) or ``expected`` (the expectation of the clipped prediction, so that a return is a
         deterministic function of the actions and one rollout per child compares children without sampling noise)
     :param nearest_tokens: an expected-value branch feeds each expected value back into the model's history as its
-        nearest token; false: as the official tokenizer's, the bin at or above the value (v1 and v2), half a bin
+        nearest token; false: as the official tokenizer's, the bin at or above the value (v1 to v3), half a bin
         high on average, which the model carries forward: such a path drifts above the sampled plant's mean, by about
         0.01 after 2 steps and 0.03 after 15, and the planner undershoots
     :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous

@@ -44,8 +44,9 @@ RELAXATIONS = ("blend", "straight")
 
 - ``blend``: the linear blend of the embeddings of the two tokens whose ranges' centres lie around the value (the
   official tokenizer gives token ``i`` to ``(bins[i-1], bins[i]]``, so the blend is exact at the centre of each range);
-- ``straight``: the embedding of the official token of the value (digitize, as the exact expected-value search does)
-  in the forward pass, with the blend's gradient in the backward pass (a straight-through estimate).
+- ``straight``: the embedding of the official token of the value (digitize, as the exact expected-value search does
+  with ``nearest_tokens=false``) in the forward pass, with the blend's gradient in the backward pass (a
+  straight-through estimate).
 """
 
 
