@@ -21,8 +21,8 @@ from sb3_agc.controllers import controller_factory
 from sb3_agc.search import Planner, preset
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.batch import BatchSim, step_weights
-from sb3_agc.sim.constants import COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import rollout
 from sb3_agc.sim.segments import Segment, SegmentBatch, read_segment
 from sb3_agc.zoo.training import parse_params
 
@@ -32,10 +32,12 @@ def costs(model: PhysicsModel, segments: list, method: str, settings: dict, expe
     sim.expected = expected
     controller = controller_factory("pid")(sim) if method == "pid" else Planner(sim, preset(method, **settings))
     floor = np.zeros(len(sim))
-    while sim.t < COST_END_IDX:
-        sim.step(np.asarray(controller.update(*sim.inputs()), dtype=np.float64))
+
+    def add_floor(_: int) -> None:  # after each step: its own variance, in both terms
         lataccel, jerk = step_weights(np.array([sim.t - 1]))
-        floor += (lataccel + jerk) * sim.step_variance()  # the step's own variance in both terms
+        floor[:] += (lataccel + jerk) * sim.step_variance()
+
+    rollout(sim, controller, on_step=add_floor)
     return {**{k: float(np.mean(v)) for k, v in sim.costs().items()}, "floor": float(np.mean(floor))}
 
 
