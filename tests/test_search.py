@@ -171,6 +171,16 @@ def test_plans_warm_start_from_the_played_plan_shifted_by_one_step(task):
     assert (np.abs(np.diff(search.plans[:, 3:7], axis=2)) > 0).all()  # draws are plans, not one held offset
 
 
+def test_the_result_holds_each_root_childs_plan(task):
+    config = preset("guided-mcts", simulations=6, wave=3, horizon=3)
+    result = GuidedMCTS(config).search(task)
+    assert result.plans.shape == (*result.actions.shape, config.plan)
+    pid = task.expert_action()[:, None]
+    np.testing.assert_allclose(result.actions, np.clip(pid + result.plans[..., 0], -2, 2))  # a child plays its plan's first
+    assert (result.plans[:, 0] == 0).all()  # the prior's own plan first
+    assert (np.abs(np.diff(result.plans[:, 2], axis=1)) > 0).all()  # the draws vary along the plan
+
+
 def test_recentre_narrows_later_waves_around_the_weighted_mean_plan(task):
     config = preset("guided-mcts", plan=4, simulations=12, wave=4, horizon=3, sigma=0.1, recentre=True, sigma_decay=0.25)
     narrow, wide = GuidedMCTS(config), GuidedMCTS(config.replace(recentre=False))

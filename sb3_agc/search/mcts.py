@@ -33,6 +33,8 @@ class SearchResult:
     :param action: the action to play at each root
     :param value: each root's value, the mean return of its simulations
     :param model_rows: model rows the search evaluated
+    :param plans: the root children's plans, offsets from the prior's closed-loop action ``[roots, M, max(plan, 1)]``
+        (the last one held to the rollout's end; with ``plan=0`` the single offset held ``hold`` steps)
     """
 
     actions: np.ndarray
@@ -42,6 +44,7 @@ class SearchResult:
     action: np.ndarray
     value: np.ndarray
     model_rows: int
+    plans: np.ndarray | None = None
 
 
 def quadratic_peak(actions: np.ndarray, q: np.ndarray, visits: np.ndarray, fallback: np.ndarray) -> np.ndarray:
@@ -360,4 +363,5 @@ class GuidedMCTS:
         elif cfg.choose == "fit":
             action = quadratic_peak(actions, q, visits, action)
         value = trees.value_sum[:, 0] / np.maximum(trees.visits[:, 0], 1)
-        return SearchResult(actions, visits, q, target, action, value, model_rows)
+        plans = np.where(valid[..., None], self.plans[trees.trees[:, None], np.maximum(ids, 0)], np.nan)
+        return SearchResult(actions, visits, q, target, action, value, model_rows, plans)
