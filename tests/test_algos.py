@@ -158,11 +158,11 @@ def test_residual_policy_starts_as_the_pid_and_learns_a_correction(env):
         AlphaZeroControl(ResidualPolicy, env, **SEARCH)
 
 
-@pytest.mark.parametrize("name", ["AlphaGoControl", "AlphaZeroControl"])
+@pytest.mark.parametrize("name", ["AlphaGoControl/v1-synthetic", "AlphaZeroControl"])
 def test_models_saved_without_the_optimizer_state_still_load(name):
     from conftest import ROOT
 
-    model = get_algo(name).load(ROOT / "zoo_results" / "models" / name / "TinyPhysics-v0.zip", device="cpu")
+    model = get_algo(name.split("/")[0]).load(ROOT / "zoo_results" / "models" / name / "TinyPhysics-v0.zip", device="cpu")
     assert model.policy.optimizer.state_dict()["state"] == {}  # a fresh optimizer, as those models were saved
 
 

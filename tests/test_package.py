@@ -48,5 +48,5 @@ def test_no_module_imports_from_the_package_face():
 
 def test_configs_ship_in_the_package_and_the_top_level_folder_is_them():
     residual = {f"{algo}-residual" for algo in ("PPO", "SAC", "TD3")}  # the baselines with the PID head start
-    assert {*ALGOS, "AlphaGoControl-paper", *residual} == set(shipped_configs())  # every algorithm has its default
+    assert {*ALGOS, "AlphaGoControl-paper", "AlphaGoControl-full", *residual} == set(shipped_configs())  # and each default
     assert (ROOT / "configs").resolve() == (ROOT / "sb3_agc" / "configs").resolve() == CONFIGS

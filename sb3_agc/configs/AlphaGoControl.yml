@@ -1,36 +1,38 @@
-# rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry: 4,800 searched control steps, about
-# 1.5 M model rows (each step costs the search's rows, about 314 here); 9 min 12 s in all on a 2-core machine to
-# itself (538 s of training, then the held-back evaluation).
-# The search is the measured guided-mcts-v1 setting (sb3_agc/search/config.py) with the argmax choice: 16 root actions
-# around the PID's plan, expected-value PID rollouts of 20 steps. The planner's newer mean-of-root-actions choice
-# (choose='mean', temperature 0.3) was tried as the collector and distilled worse (62.58 against 60.17 on the 12
-# held-back segments), so the collector keeps the argmax and tau 0.1.
-# The actor is the PID plus a zero-initialised residual, so the untrained policy plays the PID exactly and
-# distillation learns the search's correction.
+# rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry (the quickstart): 4,800 searched
+# states, about 1.8 M model rows (380 per state), about 21 minutes of one core here.
+# The collector is the planner's measured default, the `guided-mcts` preset (v4), spelled out in search_kwargs and the
+# mcts_* keys; each of the 3 iterations searches 16 fresh training segments for their first 100 control steps, so
+# that the student sees 48 segments rather than 12 long ones.
+# The actor is the PID plus a zero-initialised residual that is *linear* in the observation (pi=[]), trained on the
+# mission's targets (cross-entropy to softmax(Q / tau) over the root actions); the critic keeps its MLP. The search's
+# action is nearly linear in the observation (a ridge fit of its residual over the PID on 4,800 searched states
+# explains 99.7% of its variance), and on held-out training segments (00380-00399, PID 97.61) the same 4,800 states
+# distil into 65.57 with this actor against 106.80 for the [256, 256] MLP actor and 101.37 for one hidden layer of 64
+# (zoo_results/distillation.md).
 # configs/AlphaGoControl-paper.yml holds Table 3's full budget.
 TinyPhysics-v0:
   n_timesteps: 4800
   policy: ResidualPolicy
-  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-2)"
+  policy_kwargs: "dict(net_arch=dict(pi=[], vf=[256, 256]), activation_fn=nn.ReLU, log_std_init=-2)"
   n_envs: 1
   eval_freq: 1600
-  n_workers: 4
-  episode_steps: 400
+  n_workers: 16
+  episode_steps: 100
   learning_rate: 0.001
   batch_size: 256
   n_epochs: 20
   buffer_size: 100000
   mcts_depth: 3
-  mcts_simulations: 16
-  action_variance: 0.0025
+  mcts_simulations: 32
+  action_variance: 0.01
   exploration_weight: 0.1
   widening_k: 1
   widening_alpha: 1.0
   dirichlet_alpha: 0.5
-  temperature: 0.1
+  temperature: 0.3
   gamma: 0.99
   ent_coef: 0.0
   vf_coef: 0.5
   l2_coef: 0.0001
   bc_steps: 0
-  search_kwargs: {horizon: 17, hold: 5, wave: 16, transitions: expected, nearest_tokens: false, warm_start: true, include_prior: true, expected_cost: true}
+  search_kwargs: {horizon: 9, hold: 5, wave: 8, transitions: expected, nearest_tokens: true, warm_start: true, include_prior: true, expected_cost: true, choose: mean, plan: 10, knots: 4, recentre: true, sigma_decay: 0.5, gauss_newton: true, damping: 0.1, smooth_cost: 50.0, variance_cost: 20.0}

@@ -1,0 +1,32 @@
+# rl-zoo3 format. `agc-zoo train AlphaGoControl -c AlphaGoControl-full`: the long run whose model the zoo table
+# reports (zoo_results/models/AlphaGoControl/full/). It is the quickstart (configs/AlphaGoControl.yml) run ten times
+# as long: the same collector and student, so its first 4,800 states are the quickstart's. 48,000 searched states are
+# about 18 M model rows, about 3.5 hours of one core here (the quickstart's 1.8 M rows took about 21 minutes).
+# Resumable: run it with --save-freq 1600 and continue with -i on the newest checkpoint (its replay buffer is saved
+# beside it).
+TinyPhysics-v0:
+  n_timesteps: 48000
+  policy: ResidualPolicy
+  policy_kwargs: "dict(net_arch=dict(pi=[], vf=[256, 256]), activation_fn=nn.ReLU, log_std_init=-2)"
+  n_envs: 1
+  eval_freq: 4800
+  n_workers: 16
+  episode_steps: 100
+  learning_rate: 0.001
+  batch_size: 256
+  n_epochs: 20
+  buffer_size: 100000
+  mcts_depth: 3
+  mcts_simulations: 32
+  action_variance: 0.01
+  exploration_weight: 0.1
+  widening_k: 1
+  widening_alpha: 1.0
+  dirichlet_alpha: 0.5
+  temperature: 0.3
+  gamma: 0.99
+  ent_coef: 0.0
+  vf_coef: 0.5
+  l2_coef: 0.0001
+  bc_steps: 0
+  search_kwargs: {horizon: 9, hold: 5, wave: 8, transitions: expected, nearest_tokens: true, warm_start: true, include_prior: true, expected_cost: true, choose: mean, plan: 10, knots: 4, recentre: true, sigma_decay: 0.5, gauss_newton: true, damping: 0.1, smooth_cost: 50.0, variance_cost: 20.0}

@@ -1,0 +1,12 @@
+algo: AlphaGoControl
+conf_file: null
+data: null
+eval_segs: 12
+model_rows: 1505360
+n_timesteps: 4800
+params: []
+seed: 0
+synthetic: 200
+total_timesteps: 4800
+trained_agent: null
+wall_s: 538.148799112998
