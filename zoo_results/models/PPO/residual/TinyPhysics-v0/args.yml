@@ -1,0 +1,16 @@
+algo: PPO
+conf_file: configs/PPO-residual.yml
+data: /work/shared/data/train
+eval_data: /work/shared/data/eval
+eval_segs: 100
+max_model_rows: 1505360
+model_rows: 1506560
+n_timesteps: 3000000
+params: []
+save_freq: null
+seed: 0
+stopped_at_budget: true
+synthetic: 0
+total_timesteps: 1254400
+trained_agent: null
+wall_s: 1990.2600721280032

@@ -1,0 +1,16 @@
+algo: TD3
+conf_file: configs/TD3-residual.yml
+data: /work/shared/data/train
+eval_data: /work/shared/data/eval
+eval_segs: 100
+interrupted_at: 299632
+max_model_rows: 1505360
+model_rows: 359792
+n_timesteps: 3000000
+params: []
+save_freq: null
+seed: 0
+synthetic: 0
+total_timesteps: 299632
+trained_agent: null
+wall_s: 1791.382510688003
