@@ -1,13 +1,14 @@
 """Distil a saved AlphaGoControl checkpoint's searched states again, into other students, and score them.
 
     python bench/distillation.py CHECKPOINT.zip [--data DIR] [--num-segs N] [--per-iteration K]
-        [--student 'ARCH;EPOCHS;LR;L2' ...] [--ridge LAMBDA ...]
+        [--student 'ARCH;EPOCHS;LR;L2[;NOISE]' ...] [--ridge LAMBDA ...]
 
 The checkpoint is one that ``agc-zoo train AlphaGoControl --save-freq`` wrote, with its replay buffer beside it
 (``rl_model_replay_buffer_<steps>_steps.pkl``). Each ``--student`` is a fresh policy of that checkpoint's class and
 hyperparameters with ``net_arch=ARCH`` (a Python expression, e.g. ``"dict(pi=[], vf=[256, 256])"``), trained by the
 algorithm's own ``train()`` as the run would have trained it: the buffer revealed ``K`` states at a time (the run's
-iterations), ``EPOCHS`` passes after each. Each ``--ridge`` is a least-squares fit, ridge ``LAMBDA`` on standardised
+iterations), ``EPOCHS`` passes after each, with ``feature_noise=NOISE`` (default 0) annealed as in a run that ends
+with the buffer. Each ``--ridge`` is a least-squares fit, ridge ``LAMBDA`` on standardised
 features, of the search's played action (the softmax(Q / tau)-weighted root action) minus the PID's, added to the PID.
 Every student is scored with the policy alone on the last ``N`` segments of ``--data`` (training segments the run is
 unlikely to have drawn; tune here, not on the evaluation set), beside the PID on the same segments.
@@ -43,14 +44,15 @@ def ridge(obs: np.ndarray, residual: np.ndarray, lam: float):
 
 
 def student(checkpoint: Path, buffer, spec: str, per_iteration: int):
-    arch, epochs, lr, l2 = spec.split(";")
+    arch, epochs, lr, l2, noise = (spec.split(";") + ["0"])[:5]
     algo = AlphaGoControl.load(checkpoint, device="cpu")
+    algo.feature_noise = float(noise)
     algo.policy_kwargs["net_arch"] = eval(arch, {"dict": dict})  # noqa: S307 (a command-line expression, as rl-zoo3's)
     algo.learning_rate, algo.l2_coef, algo.n_epochs = float(lr), float(l2), int(epochs)
     algo._setup_model()  # a fresh policy and optimizer of the new shape
     algo.set_logger(configure(None, []))
-    algo._current_progress_remaining = 1.0
     for size in range(per_iteration, len(buffer) + per_iteration, per_iteration):
+        algo._current_progress_remaining = 1 - min(size, len(buffer)) / len(buffer)  # as the run's train() saw it
         algo.replay_buffer = copy.copy(buffer)
         algo.replay_buffer.size = min(size, len(buffer))
         algo.train()
@@ -64,7 +66,7 @@ def main() -> None:
     parser.add_argument("--model")
     parser.add_argument("--num-segs", type=int, default=20)
     parser.add_argument("--per-iteration", type=int, default=1600, help="states the run searched per iteration")
-    parser.add_argument("--student", action="append", default=[], help="'ARCH;EPOCHS;LR;L2'")
+    parser.add_argument("--student", action="append", default=[], help="'ARCH;EPOCHS;LR;L2[;NOISE]'")
     parser.add_argument("--ridge", action="append", default=[], type=float)
     args = parser.parse_args()
     steps = args.checkpoint.stem.removeprefix("rl_model_")
