@@ -206,3 +206,51 @@ def test_feature_noise_jitters_only_the_past_lateral_accelerations(env):
     assert any((clean[k] != jittered[k]).any() for k in clean)
     with pytest.raises(ValueError, match="policy_play"):
         AlphaGoControl("MlpPolicy", env, policy_play=1.5)
+
+
+def policy_loss_gradients(policy, obs, actions, target):
+    """The gradients of the policy loss (cross-entropy to the targets) on the actor's last layer and log std."""
+    from sb3_agc.algos.alphago_control.policies import ResidualHead
+
+    policy.zero_grad()
+    log_prob = policy.get_distribution(obs).distribution.log_prob(actions)
+    (-(target * log_prob).sum(dim=1).mean()).backward()
+    layer = policy.action_net.linear if isinstance(policy.action_net, ResidualHead) else policy.action_net
+    return [p.grad.abs().max().item() for p in (layer.weight, layer.bias, policy.log_std)]
+
+
+@pytest.mark.parametrize("arch", [dict(pi=[], vf=[8]), dict(pi=[6], vf=[8])])
+@pytest.mark.parametrize("policy_name", ["ResidualPolicy", "MlpPolicy"])
+def test_solve_head_is_the_minimiser_of_the_policy_loss(env, policy_name, arch):
+    import torch as th
+
+    from sb3_agc.algos.alphago_control.policies import solve_head
+
+    model = AlphaGoControl(policy_name, env, seed=0, policy_kwargs={"net_arch": arch}, **SEARCH)
+    policy, rng = model.policy, np.random.default_rng(0)
+    obs = th.as_tensor(rng.normal(size=(800, env.observation_space.shape[0])), dtype=th.float32)
+    weights = rng.dirichlet(np.ones(5), size=800)
+    spread = rng.normal(size=(800, 5)) * 0.1
+    spread -= (weights * spread).sum(axis=1, keepdims=True)  # the weighted root action is then exactly obs[:, 0]
+    actions = th.as_tensor(spread + obs[:, :1].numpy(), dtype=th.float32)
+    target = th.as_tensor(weights, dtype=th.float32)
+    before = policy_loss_gradients(policy, obs, actions, target)
+    solve_head(policy, obs, actions, target, ridge=0.0)
+    after = policy_loss_gradients(policy, obs, actions, target)
+    assert max(before) > 0.05  # the untrained head is not the minimiser ...
+    assert max(after) < 1e-3 * max(before)  # ... and the solved one is: the loss is flat in every head parameter
+    if arch["pi"] == []:  # a linear actor fits the weighted root action exactly where it is linear in the observation
+        np.testing.assert_allclose(policy.get_distribution(obs).distribution.mean[:, 0].detach(), obs[:, 0], atol=1e-3)
+
+
+def test_actor_solve_sets_the_head_after_each_iteration(env):
+    import torch as th
+
+    kwargs = {"actor_solve": True, "ridge": 0.0, "policy_kwargs": {"net_arch": [4]}}
+    model = AlphaGoControl("ResidualPolicy", env, seed=0, **kwargs, **SEARCH)
+    model.learn(16)
+    data, n = model.replay_buffer.data, len(model.replay_buffer)
+    states = [th.as_tensor(getattr(data, f)[:n]) for f in ("obs", "actions", "target")]
+    assert max(policy_loss_gradients(model.policy, *states)) < 1e-3
+    with pytest.raises(ValueError, match="ridge"):
+        AlphaGoControl("ResidualPolicy", env, ridge=-1.0, **SEARCH)

@@ -13,7 +13,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import safe_mean
 
 from sb3_agc.algos.alphago_control.collector import ReplayBuffer, policy_mean, policy_value, search_episode
-from sb3_agc.algos.alphago_control.policies import ResidualPolicy
+from sb3_agc.algos.alphago_control.policies import ResidualPolicy, solve_head
 from sb3_agc.algos.alphago_control.ray_collector import RayCollector
 from sb3_agc.envs.features import PAST_LATACCEL
 from sb3_agc.envs.pool import SegmentPool
@@ -51,6 +51,11 @@ class AlphaGoControl(BaseAlgorithm):
     noise to the past lateral accelerations of the training observations, its std annealed linearly to a tenth of
     ``feature_noise`` over the run.
 
+    With ``actor_solve``, each iteration's gradient steps are followed by a closed-form solve of the actor's last
+    linear layer and log std on the whole buffer (:func:`~sb3_agc.algos.alphago_control.policies.solve_head`): the
+    exact minimiser of the same cross-entropy, with ``ridge`` on the layer's standardised inputs. With a linear actor
+    (``net_arch=dict(pi=[], ...)``) that is the whole actor, which Adam alone does not settle in a few hundred steps.
+
     The search prior starts as the PID (the human prior); with ``prior_handover`` > 0 the proposals' centre moves to
     the policy's mean from that iteration on (the rollouts below the root stay as configured). ``bc_steps``
     optionally warm-starts the actor by behaviour cloning of the PID, so that a handed-over prior starts near it.
@@ -85,6 +90,8 @@ class AlphaGoControl(BaseAlgorithm):
     :param policy_play: the share of each iteration's segments (from the second iteration) that play the policy
         while the search labels their states (DAgger); 0: the search plays every segment
     :param feature_noise: the std of the noise on the past lateral accelerations in training (m/s^2), at the start
+    :param actor_solve: solve the actor's last layer in closed form after each iteration's gradient steps
+    :param ridge: with ``actor_solve``, the ridge penalty on the layer's standardised inputs (summed squared errors' units)
     :param search_kwargs: further search settings
     :param ray_actors: search on this many Ray actors (the ``[ray]`` extra), ``n_workers`` segments each per
         iteration, instead of in this process (0); the same seed and actor count give the same weights
@@ -129,6 +136,8 @@ class AlphaGoControl(BaseAlgorithm):
         bc_steps: int = 0,
         policy_play: float = 0.0,
         feature_noise: float = 0.0,
+        actor_solve: bool = False,
+        ridge: float = 1.0,
         search_kwargs: dict[str, Any] | None = None,
         ray_actors: int = 0,
         ray_address: str | None = None,
@@ -142,6 +151,7 @@ class AlphaGoControl(BaseAlgorithm):
         counts = {"batch_size": batch_size, "buffer_size": buffer_size, "n_workers": n_workers, "episode_steps": episode_steps}
         amounts = {"n_epochs": n_epochs, "bc_steps": bc_steps, "prior_handover": prior_handover, "ent_coef": ent_coef}
         amounts |= {"vf_coef": vf_coef, "l2_coef": l2_coef, "ray_actors": ray_actors, "feature_noise": feature_noise}
+        amounts |= {"ridge": ridge}
         if not 0 <= policy_play <= 1:
             raise ValueError(f"policy_play must be in [0, 1], not {policy_play!r}")
         for bound, values in ((1, counts), (0, amounts)):
@@ -185,6 +195,8 @@ class AlphaGoControl(BaseAlgorithm):
         self.bc_steps = bc_steps
         self.policy_play = policy_play
         self.feature_noise = feature_noise
+        self.actor_solve = actor_solve
+        self.ridge = ridge
         self.search_kwargs = dict(search_kwargs or {})
         self.ray_actors = ray_actors
         self.ray_address = ray_address
@@ -321,6 +333,10 @@ class AlphaGoControl(BaseAlgorithm):
             for key, item in zip(losses, (policy_loss, value_loss, entropy, l2), strict=True):
                 losses[key].append(item.item())
         self._n_updates += self.n_epochs * batches
+        if self.actor_solve:
+            data, n = self.replay_buffer.data, len(self.replay_buffer)
+            states = (th.as_tensor(getattr(data, f)[:n], device=self.device) for f in ("obs", "actions", "target"))
+            solve_head(self.policy, *states, self.ridge)
         for key, items in losses.items():
             self.logger.record(f"train/{key}", float(np.mean(items)))
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
