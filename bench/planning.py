@@ -38,13 +38,13 @@ METHODS = [
     "guided-mcts-v1",
     "guided-mcts-v2",
     "guided-mcts-v3",
+    "guided-mcts-v4",
     "guided-mcts",
     "ablation-no-sampling",
     "ablation-no-rollouts",
 ]
 SWEEP = {
-    "nearest_tokens": [False],
-    "horizon": [17],
+    "warmup_steers": [False],
 }
 
 

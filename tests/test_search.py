@@ -152,6 +152,7 @@ def test_settings_are_checked():
         "guided-mcts-v1",
         "guided-mcts-v2",
         "guided-mcts-v3",
+        "guided-mcts-v4",
         "mcts",
         "ablation-no-sampling",
         "ablation-no-rollouts",

@@ -5,7 +5,7 @@
 # Resumable: run it with --save-freq 1600 and continue with -i on the newest checkpoint (its replay buffer is saved
 # beside it).
 TinyPhysics-v0:
-  n_timesteps: 24000
+  n_timesteps: 19200
   policy: ResidualPolicy
   policy_kwargs: "dict(net_arch=dict(pi=[], vf=[256, 256]), activation_fn=nn.ReLU, log_std_init=-2)"
   n_envs: 1
@@ -31,4 +31,4 @@ TinyPhysics-v0:
   actor_solve: true
   ridge: 1.0
   bc_steps: 0
-  search_kwargs: {horizon: 9, hold: 5, wave: 8, transitions: expected, nearest_tokens: true, warm_start: true, include_prior: true, expected_cost: true, choose: mean, plan: 10, knots: 4, recentre: true, sigma_decay: 0.5, gauss_newton: true, damping: 0.1, smooth_cost: 50.0, variance_cost: 20.0}
+  search_kwargs: {horizon: 9, hold: 5, wave: 8, transitions: expected, nearest_tokens: true, warmup_steers: true, warm_start: true, include_prior: true, expected_cost: true, choose: mean, plan: 10, knots: 4, recentre: true, sigma_decay: 0.5, gauss_newton: true, damping: 0.1, smooth_cost: 50.0, variance_cost: 20.0}

@@ -77,7 +77,13 @@ class ControlTask:
         return -self.sim.step_cost(t)
 
     def branch(
-        self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False, model=None, nearest: bool = False
+        self,
+        rows: np.ndarray,
+        rng: np.random.Generator,
+        expected: bool = False,
+        model=None,
+        nearest: bool = False,
+        warmup: np.ndarray | None = None,
     ) -> "ControlTask":
         """Copies of the chosen rows (repeats allowed) that draw from ``rng``; see :meth:`BatchSim.branch`."""
-        return ControlTask(self.sim.branch(rows, rng, expected, model, nearest), self.pid.take(rows))
+        return ControlTask(self.sim.branch(rows, rng, expected, model, nearest, warmup), self.pid.take(rows))

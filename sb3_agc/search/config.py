@@ -50,6 +50,10 @@ class SearchConfig:
         nearest token; false: as the official tokenizer's, the bin at or above the value (v1 to v3), half a bin
         high on average, which the model carries forward: such a path drifts above the sampled plant's mean, by about
         0.01 after 2 steps and 0.03 after 15, and the planner undershoots
+    :param warmup_steers: the search's branches hold estimates of the logged warm-up steers, which the simulator plays
+        but never shows (:mod:`sb3_agc.sim.warmup`: a regression on the shown lateral accelerations and states), in
+        place of the controller's own discarded warm-up outputs; they fill the model's context for the first 19 control
+        steps, where a context without them describes a car that was not steering
     :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous
         search chose, and offer that previous plan as a candidate (after the prior's own action with
         ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
@@ -103,6 +107,7 @@ class SearchConfig:
     expected_cost: bool = False
     transitions: str = "sample"
     nearest_tokens: bool = True
+    warmup_steers: bool = False
     warm_start: bool = False
     refine: bool = False
     plan: int = 0
@@ -214,12 +219,17 @@ PRESETS["guided-mcts-v2"] = PRESETS["guided-mcts-v1"].replace(
 # plan of a linear model of the children's residuals, at full and half step, and its draws centre on it). Same 626
 # rows. On the same 4 training segments: 52.43 against v2's 53.08 (12.86 against 13.96 on the noise-free plant).
 PRESETS["guided-mcts-v3"] = PRESETS["guided-mcts-v2"].replace(gauss_newton=True)
-# The measured default: v3 with the expected-value branches' values fed back as their nearest tokens (v1-v3 fed them
+# v4: v3 with the expected-value branches' values fed back as their nearest tokens (v1-v3 fed them
 # back as the official tokenizer's, half a bin high, and their paths drifted above the sampled plant's mean) and
 # rollouts of 12 steps instead of 20. 380 model rows per control step and segment. On the 4 training segments:
 # nearest tokens 50.32 (v3 52.43); then horizon 9 (12 steps in all) 49.75, horizon 6 50.16; twice the simulations at
 # horizon 17 (1,250 rows) 50.09: more search does not buy more here.
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v3"].replace(nearest_tokens=True, horizon=9)
+PRESETS["guided-mcts-v4"] = PRESETS["guided-mcts-v3"].replace(nearest_tokens=True, horizon=9)
+# The measured default: v4 whose branches hold estimates of the logged warm-up steers (sb3_agc.sim.warmup) instead of
+# the controller's own warm-up outputs, for the model's context in the first 19 control steps. Same 380 rows. On the
+# 4 training segments (estimator fitted on 00104-00399): 42.78 against v4's 49.75; with the logged steers themselves
+# (an oracle no controller has) 41.12.
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True)
 
 
 def preset(name: str, **changes) -> SearchConfig:

@@ -15,8 +15,9 @@ from sb3_agc.errors import AGCError
 from sb3_agc.search.config import SearchConfig
 from sb3_agc.search.tree import Trees
 from sb3_agc.sim.batch import BatchSim, step_weights
-from sb3_agc.sim.constants import STEER_RANGE
+from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
 from sb3_agc.sim.twin import twin_of
+from sb3_agc.sim.warmup import SteerEstimator
 
 PolicyFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> mean actions [rows]
 ValueFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> values [rows], in return units
@@ -118,6 +119,8 @@ class GuidedMCTS:
         self.previous: np.ndarray | None = None  # per root, the last played plan shifted by a step (warm_start)
         self.plans = np.zeros((0, 0, 1))  # per root and node, the offsets from the prior that the node plays
         self.residuals = np.zeros((0, 0, 0))  # per root and node, a root child's residuals (``gauss_newton``)
+        self.estimator = SteerEstimator.load() if config.warmup_steers else None
+        self.warmup: np.ndarray | None = None  # per root, the warm-up steers its branches hold (``warmup_steers``)
 
     def _draw(self, method: str, shape: tuple[int, ...], *args) -> np.ndarray:
         """Random draws of ``shape`` whose first axis holds the roots' rows in equal, root-major blocks: one block is
@@ -156,6 +159,8 @@ class GuidedMCTS:
             trees.weight = (1 - cfg.dirichlet_fraction) + cfg.dirichlet_fraction * cfg.max_children * eta
         noise = self._draw("random", (roots, cfg.simulations * cfg.samples, levels)) if cfg.common_noise else None
         rows_before = task.sim.model.rows  # a twin's rows count into the task's model too
+        in_context = task.sim.t < CONTROL_START_IDX + CONTEXT_LENGTH  # the warm-up's steers are still in the context
+        self.warmup = self.estimator(task.sim.data, task.sim.seg) if self.estimator and in_context else None
         prior = None if cfg.prior == "uniform" else np.clip(self._policy_action(cfg.prior, task), *STEER_RANGE)
         length = max(cfg.plan, 1)
         if cfg.warm_start and (self.previous is None or self.previous.shape != (roots, length)):
@@ -263,7 +268,8 @@ class GuidedMCTS:
         tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
         first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
         model = twin_of(task.sim.model, cfg.device) if cfg.backend == "torch" else None
-        branch = task.branch(tree_of, self.rng.spawn(1)[0], cfg.transitions == "expected", model, cfg.nearest_tokens)
+        warmup = None if self.warmup is None else self.warmup[tree_of]
+        branch = task.branch(tree_of, self.rng.spawn(1)[0], cfg.transitions == "expected", model, cfg.nearest_tokens, warmup)
         node = np.zeros(len(sims), dtype=np.int64)
         ordinal = np.zeros(len(sims), dtype=np.int64)
         offsets = np.zeros((len(tree_of), 1))

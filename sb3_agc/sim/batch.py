@@ -200,7 +200,13 @@ class BatchSim:
         return {"lataccel_cost": lataccel_cost, "jerk_cost": jerk_cost, "total_cost": total_cost}
 
     def branch(
-        self, rows: np.ndarray, rng: np.random.Generator, expected: bool = False, model=None, nearest: bool = False
+        self,
+        rows: np.ndarray,
+        rng: np.random.Generator,
+        expected: bool = False,
+        model=None,
+        nearest: bool = False,
+        warmup: np.ndarray | None = None,
     ) -> "BatchSim":
         """A new batch holding copies of the chosen rows (repeats allowed) that draws from ``rng``.
 
@@ -214,12 +220,16 @@ class BatchSim:
             rollout the bias feeds back into the model and the path drifts above the sampled plant's mean)
         :param model: the model the branch steps with (default: this batch's); anything with
             :meth:`PhysicsModel.logits`, such as the torch twin's :class:`~sb3_agc.sim.twin.TorchPhysicsModel`
+        :param warmup: the controller's estimates of the logged steers of the last 20 warm-up steps, one row per
+            branch row (see :mod:`sb3_agc.sim.warmup`), in place of its own warm-up outputs
         """
         new = copy.copy(self)
         new.model = self.model if model is None else model
         new.seg = self.seg[rows]
         new.action = self.action[rows]
         new.action[:, :CONTROL_START_IDX] = self.requested[rows, :CONTROL_START_IDX]
+        if warmup is not None:
+            new.action[:, CONTROL_START_IDX - CONTEXT_LENGTH : CONTROL_START_IDX] = warmup
         new.requested = new.action
         new.lataccel = self.lataccel[rows]
         new.tokens = self.tokens[rows]

@@ -1,0 +1,87 @@
+"""The warm-up steers that a controller is never shown, estimated from what it is shown.
+
+Before ``CONTROL_START_IDX`` the official simulator plays the logged steer and shows the controller only the logged
+lateral accelerations and states; from then on, the future plan shows the logged lateral accelerations ahead. The
+model's context holds the last 20 steers, so for a planner's first 19 control steps it holds warm-up steers. A planner
+that puts its own discarded warm-up outputs there (the PID's, near 0 because the warm-up error is 0) predicts its
+first control steps for a car that was not steering, and plans on that.
+
+:class:`SteerEstimator` is a ridge regression of the logged steer at step ``k`` on the lateral accelerations and roll
+accelerations of steps ``k - 3 .. k + 6`` and on speed and acceleration (each term also divided by the speed, by its
+square, and multiplied by it), fitted on training segments' warm-ups (:func:`fit`, ``bench/warmup_steer.py``). For the
+steers of the context at the first control step it reads steps up to ``CONTROL_START_IDX + 5``, which the future plan
+shows, and never a steer. The shipped coefficients (``warmup_steer.npz``) were fitted on the 300 training segments
+``../shared/data/train`` (00100-00399).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sb3_agc.errors import AGCError
+from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
+from sb3_agc.sim.segments import Segment, SegmentBatch
+
+LAGS = np.arange(-3, 7)  # the steps around k whose lateral and roll accelerations a steer's estimate reads
+ESTIMATED = np.arange(CONTROL_START_IDX - CONTEXT_LENGTH, CONTROL_START_IDX)  # the warm-up steps a context can hold
+FIT_STEPS = np.arange(CONTEXT_LENGTH + 10, CONTROL_START_IDX)  # warm-up steps a fit learns from
+SHIPPED = Path(__file__).with_name("warmup_steer.npz")
+
+
+def features(lataccel: np.ndarray, roll: np.ndarray, v_ego: np.ndarray, a_ego: np.ndarray, k: int) -> np.ndarray:
+    """The regression's inputs for step ``k`` of rows of segment columns ``[rows, T]``: ``[rows, 86]``."""
+    speed = np.maximum(v_ego[:, k], 1.0)[:, None]
+    base = np.concatenate([lataccel[:, k + LAGS], roll[:, k + LAGS], a_ego[:, k, None]], axis=1)
+    return np.concatenate([base, base / speed, base / speed**2, base * speed, speed, 1 / speed], axis=1)
+
+
+@dataclass(frozen=True)
+class SteerEstimator:
+    """``steer = ((features - centre) / scale) @ weights + bias``, clipped to the steer range.
+
+    :param centre: the features' means on the fit's data
+    :param scale: their standard deviations
+    :param weights: the ridge weights on standardised features
+    :param bias: the mean steer
+    """
+
+    centre: np.ndarray
+    scale: np.ndarray
+    weights: np.ndarray
+    bias: float
+
+    def __call__(self, data: SegmentBatch, seg: np.ndarray) -> np.ndarray:
+        """The estimated steers of steps ``ESTIMATED`` for rows ``seg`` of ``data``, ``[rows, 20]``."""
+        columns = (data.target[seg], data.roll_lataccel[seg], data.v_ego[seg], data.a_ego[seg])
+        # a row-wise sum, not a matrix product, so that a row's estimate does not depend on the rows beside it
+        steer = [
+            np.sum((features(*columns, k) - self.centre) / self.scale * self.weights, axis=1) + self.bias for k in ESTIMATED
+        ]
+        return np.clip(np.stack(steer, axis=1), *STEER_RANGE)
+
+    def save(self, path: Path) -> None:
+        np.savez(path, centre=self.centre, scale=self.scale, weights=self.weights, bias=self.bias)
+
+    @classmethod
+    def load(cls, path: Path = SHIPPED) -> "SteerEstimator":
+        try:
+            with np.load(path) as f:
+                return cls(f["centre"], f["scale"], f["weights"], float(f["bias"]))
+        except (OSError, KeyError, ValueError):
+            raise AGCError(f"{path}: not a warm-up steer estimator") from None
+
+
+def fit(segments: list[Segment], ridge: float = 1.0) -> SteerEstimator:
+    """Ridge-fit the logged steers of ``segments``' warm-ups (steps ``FIT_STEPS``).
+
+    :param ridge: the penalty on the squared weights of standardised features, in summed squared errors
+    """
+    data = SegmentBatch.stack(segments)
+    columns = (data.target, data.roll_lataccel, data.v_ego, data.a_ego)
+    x = np.concatenate([features(*columns, k) for k in FIT_STEPS])
+    y = np.concatenate([data.steer[:, k] for k in FIT_STEPS])
+    centre, scale = x.mean(axis=0), x.std(axis=0) + 1e-9
+    z = (x - centre) / scale
+    weights = np.linalg.solve(z.T @ z + ridge * np.eye(z.shape[1]), z.T @ (y - y.mean()))
+    return SteerEstimator(centre, scale, weights, float(y.mean()))

@@ -1,0 +1,66 @@
+"""The warm-up steer estimator: it reads only what a controller is shown, it estimates, and the search plans on it."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sb3_agc.envs.task import ControlTask
+from sb3_agc.errors import AGCError
+from sb3_agc.search import GuidedMCTS, preset
+from sb3_agc.sim.constants import CONTROL_START_IDX
+from sb3_agc.sim.segments import SegmentBatch, read_segment
+from sb3_agc.sim.warmup import ESTIMATED, SteerEstimator, fit
+
+
+@pytest.fixture(scope="module")
+def segments(segment_files):
+    return [read_segment(f) for f in segment_files]
+
+
+def test_the_shipped_estimator_estimates_the_logged_steers(segments):
+    data = SegmentBatch.stack(segments)
+    steer = data.steer[:, ESTIMATED]
+    estimate = SteerEstimator.load()(data, np.arange(len(segments)))
+    assert estimate.shape == steer.shape
+    # fitted on the training segments, never on these: within a third of the steers' own spread
+    assert np.sqrt(np.mean((estimate - steer) ** 2)) < 0.35 * np.sqrt(np.mean(steer**2))
+
+
+def test_an_estimate_reads_neither_a_steer_nor_a_step_that_the_first_control_step_does_not_show(segments):
+    estimator = fit(segments[:8])
+    data = SegmentBatch.stack(segments[8:])
+    rows = np.arange(len(segments) - 8)
+    hidden = dataclasses.replace(
+        data,
+        steer=np.zeros_like(data.steer),
+        **{
+            c: np.where(np.arange(data.target.shape[1]) > CONTROL_START_IDX + 49, 9.0, getattr(data, c))
+            for c in ("target", "roll_lataccel", "v_ego", "a_ego")
+        },
+    )
+    np.testing.assert_array_equal(estimator(hidden, rows), estimator(data, rows))
+    shown = dataclasses.replace(data, target=data.target + (np.arange(data.target.shape[1]) == CONTROL_START_IDX + 5))
+    assert not np.array_equal(estimator(shown, rows), estimator(data, rows))  # the plan's early steps are read
+
+
+def test_the_search_branches_hold_the_estimates_while_the_warm_up_is_in_the_context(model, segments):
+    task = ControlTask.start(model, segments[:2])
+    played = task.sim.action.copy()
+    search = GuidedMCTS(preset("guided-mcts", warmup_steers=True, simulations=2, wave=2, horizon=2))
+    search.search(task)
+    np.testing.assert_array_equal(task.sim.action, played)  # the real simulator keeps the logged steers it played
+    np.testing.assert_array_equal(search.warmup, SteerEstimator.load()(task.sim.data, task.sim.seg))
+    branch = task.branch(np.array([1, 0]), np.random.default_rng(0), warmup=search.warmup[[1, 0]])
+    np.testing.assert_array_equal(branch.sim.action[:, ESTIMATED], search.warmup[[1, 0]])
+    while task.sim.t < CONTROL_START_IDX + 20:
+        task.step(task.expert_action())
+    search.search(task)
+    assert search.warmup is None  # the warm-up steers have left the context
+
+
+def test_a_bad_estimator_file_is_one_error(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_text("not numpy")
+    with pytest.raises(AGCError, match="not a warm-up steer estimator"):
+        SteerEstimator.load(bad)
