@@ -210,8 +210,12 @@ def test_plots(trained, tmp_path):
     rows = np.load(trained / "logs" / "ppo" / "TinyPhysics-v0_1" / "model_rows.npz")
     assert rows["timesteps"].tolist() == [16] and rows["model_rows"][0] > 0
     curves = tmp_path / "curves.png"
-    result = runner.invoke(app, ["plot", "curves", *runs, "--out", str(curves)], catch_exceptions=False)
+    result = runner.invoke(
+        app, ["plot", "curves", *runs, "--out", str(curves), "--level", "pid=84.85"], catch_exceptions=False
+    )
     assert result.exit_code == 0, result.output
+    bad = runner.invoke(app, ["plot", "curves", *runs, "--out", str(tmp_path / "bad.png"), "--level", "pid"])
+    assert bad.exit_code != 0 and "LABEL=COST" in str(bad.exception) and not (tmp_path / "bad.png").exists()
     agc = str(trained / "logs" / "alphagocontrol" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip")
     traj = tmp_path / "traj.png"
     args = ["plot", "trajectories", "pid", agc, "--segment", "00001.csv", "--out", str(traj)]

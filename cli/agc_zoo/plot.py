@@ -23,11 +23,23 @@ app = typer.Typer(help="Figures as PNG.", no_args_is_help=True)
 def curves_command(
     runs: Annotated[list[Path], typer.Argument(help="Run folders (logs/<algo>/TinyPhysics-v0_<id>).")],
     out: Annotated[Path, typer.Option(help="PNG to write.")] = Path("curves.png"),
+    level: Annotated[
+        list[str] | None, typer.Option(help="A reference cost drawn as a line, as LABEL=COST (repeatable).")
+    ] = None,
 ) -> None:
     """Evaluation cost against env steps and model rows, all runs on one figure."""
     check_writable(out)
+    levels = {}
+    for item in level or []:
+        label, _, cost = item.rpartition("=")
+        try:
+            levels[label] = float(cost)
+        except ValueError:
+            raise AGCError(f"--level {item!r}: give LABEL=COST, e.g. pid=84.85") from None
+        if not label:
+            raise AGCError(f"--level {item!r}: give LABEL=COST, e.g. pid=84.85")
     labels = {label_of(str(run / "x.zip")) + (f" ({run.name})" if run.name.startswith(ENV_ID) else ""): run for run in runs}
-    console.print(f"wrote {learning_curves(labels, out)}")
+    console.print(f"wrote {learning_curves(labels, out, levels)}")
 
 
 @app.command("trajectories")

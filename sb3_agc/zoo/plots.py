@@ -26,13 +26,17 @@ def pyplot():
     return plt
 
 
-def learning_curves(runs: dict[str, Path], out: Path) -> Path:
+def learning_curves(runs: dict[str, Path], out: Path, levels: dict[str, float] | None = None) -> Path:
     """Evaluation cost (minus the mean evaluation return) of each run against env steps and against model rows.
 
     :param runs: label -> run folder holding ``evaluations.npz`` (and ``model_rows.npz`` for the second panel)
+    :param levels: label -> a cost drawn as a horizontal line on both panels (the PID's, a teacher's)
     """
     plt = pyplot()
     fig, (by_steps, by_rows) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for i, (label, cost) in enumerate((levels or {}).items()):
+        for axis in (by_steps, by_rows):
+            axis.axhline(cost, color=f"C{7 + i % 3}", linestyle="--", linewidth=1, label=f"{label} ({cost:.2f})")
     for label, folder in runs.items():
         evaluations = Path(folder) / "evaluations.npz"
         if not evaluations.is_file():
