@@ -1,14 +1,14 @@
 # rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry (the quickstart): 4,800 searched
-# states, about 1.8 M model rows (380 per state), about 21 minutes of one core here.
-# The collector is the planner's measured default, the `guided-mcts` preset (v4), spelled out in search_kwargs and the
+# states, 1,851,920 model rows (380 per state), 1,295 s of one core here beside another run here.
+# The collector is the planner's measured default, the `guided-mcts` preset (v5), spelled out in search_kwargs and the
 # mcts_* keys; each of the 3 iterations searches 16 fresh training segments for their first 100 control steps, so
 # that the student sees 48 segments rather than 12 long ones.
 # The actor is the PID plus a zero-initialised residual that is *linear* in the observation (pi=[]), trained on the
-# mission's targets (cross-entropy to softmax(Q / tau) over the root actions); the critic keeps its MLP. The search's
-# action is nearly linear in the observation (a ridge fit of its residual over the PID on 4,800 searched states
-# explains 99.7% of its variance), and on held-out training segments (00380-00399, PID 97.61) the same 4,800 states
-# distil into 65.57 with this actor against 106.80 for the [256, 256] MLP actor and 101.37 for one hidden layer of 64
-# (zoo_results/distillation.md).
+# mission's targets (cross-entropy to softmax(Q / tau) over the root actions) and, after each iteration's Adam steps,
+# solved for them in closed form (actor_solve, ridge 1 on standardised features); the critic keeps its MLP. The
+# search's action is nearly linear in the observation (a ridge fit of its residual over the PID explains 99.7% of its
+# variance on 4,800 searched states); MLP actors and the Adam-only linear actor kept less of it
+# (zoo_results/distillation.md). Scored with the policy alone on ../shared/data/eval: 56.79, 0.669 of the PID's 84.85.
 # configs/AlphaGoControl-paper.yml holds Table 3's full budget.
 TinyPhysics-v0:
   n_timesteps: 4800

@@ -1,5 +1,5 @@
 algo: AlphaGoControl
-conf_file: configs/AlphaGoControl.yml
+conf_file: null
 data: /work/shared/data/train
 eval_data: /work/shared/data/eval
 eval_segs: 100
@@ -7,10 +7,10 @@ max_model_rows: null
 model_rows: 1851920
 n_timesteps: 4800
 params: []
-save_freq: null
+save_freq: 1600
 seed: 0
 stopped_at_budget: false
 synthetic: 0
 total_timesteps: 4800
 trained_agent: null
-wall_s: 935.5578852840044
+wall_s: 1295.3863508919999

@@ -1,4 +1,5 @@
 action_variance: 0.01
+actor_solve: true
 batch_size: 256
 bc_steps: 0
 buffer_size: 100000
@@ -18,6 +19,7 @@ n_timesteps: 4800
 n_workers: 16
 policy: ResidualPolicy
 policy_kwargs: dict(net_arch=dict(pi=[], vf=[256, 256]), activation_fn=nn.ReLU, log_std_init=-2)
+ridge: 1.0
 search_kwargs:
   choose: mean
   damping: 0.1
@@ -35,6 +37,7 @@ search_kwargs:
   transitions: expected
   variance_cost: 20.0
   warm_start: true
+  warmup_steers: true
   wave: 8
 temperature: 0.3
 vf_coef: 0.5
