@@ -228,7 +228,7 @@ PRESETS["guided-mcts-v4"] = PRESETS["guided-mcts-v3"].replace(nearest_tokens=Tru
 # The measured default: v4 whose branches hold estimates of the logged warm-up steers (sb3_agc.sim.warmup) instead of
 # the controller's own warm-up outputs, for the model's context in the first 19 control steps. Same 380 rows. On the
 # 4 training segments (estimator fitted on 00104-00399): 42.78 against v4's 49.75; with the logged steers themselves
-# (an oracle no controller has) 41.12.
+# (an oracle no controller has) 41.12. On the first 20 evaluation segments: 39.19, 0.534 of the PID (v4 0.689).
 PRESETS["guided-mcts"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True)
 
 
