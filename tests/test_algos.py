@@ -162,8 +162,12 @@ def test_residual_policy_starts_as_the_pid_and_learns_a_correction(env):
 def test_models_saved_without_the_optimizer_state_still_load(name):
     from conftest import ROOT
 
-    model = get_algo(name.split("/")[0]).load(ROOT / "zoo_results" / "models" / name / "TinyPhysics-v0.zip", device="cpu")
+    from sb3_agc.zoo.evaluation import load_trained
+
+    path = ROOT / "zoo_results" / "models" / name / "TinyPhysics-v0.zip"
+    model = get_algo(name.split("/")[0]).load(path, device="cpu")
     assert model.policy.optimizer.state_dict()["state"] == {}  # a fresh optimizer, as those models were saved
+    assert type(load_trained(path)) is type(model)  # agc-zoo eval takes them too: they predate actor_solve and ridge
 
 
 def test_dagger_rows_play_the_student_while_the_search_labels_their_states(model, segment_files):

@@ -55,9 +55,9 @@ def load_saved(algo: str, path: Path, **kwargs) -> BaseAlgorithm:
     """
     with zipfile.ZipFile(path) as archive:
         saved = json.loads(archive.read("data"))
-    missing = [key for key in own_hyperparameters(algo) if key not in saved]
-    if missing:
-        raise ValueError(f"saved by another algorithm: it holds no {missing[0]}")
+    own = own_hyperparameters(algo)
+    if not any(key in saved for key in own):  # a model saved before a hyperparameter was added holds the others
+        raise ValueError(f"saved by another algorithm: it holds none of {', '.join(own[:3])}")
     return get_algo(algo).load(path, **kwargs)
 
 
