@@ -1,13 +1,14 @@
 """The learning curve of a training run, exactly: every checkpoint scored on every segment of a folder, once.
 
-    python bench/checkpoint_curve.py RUN_DIR --data DIR --out FOLDER [--level LABEL=COST ...] [--model ONNX]
+    python bench/checkpoint_curve.py RUN_DIR --data DIR --out FOLDER [--every STEPS] [--level LABEL=COST ...] [--model ONNX]
 
 The periodic evaluations a run records (``evaluations.npz``) are SB3's EvalCallback's: a few episodes on segments
 drawn with replacement, so one point moves by several cost units with the draw. This scores each checkpoint that
-``agc-zoo train --save-freq`` wrote (``rl_model_<steps>_steps.zip``) and the final model with the policy alone on all
-of ``--data``, as ``agc-zoo eval`` does, and writes ``FOLDER/evaluations.npz`` and ``FOLDER/model_rows.npz`` in the
-callback's format (results: minus each segment's total cost), ``FOLDER/curve.png`` (``agc-zoo plot curves``'s figure,
-with the ``--level`` lines) and ``FOLDER/curve.md``, the table it prints.
+``agc-zoo train --save-freq`` wrote (``rl_model_<steps>_steps.zip``; with ``--every``, those at multiples of it) and
+the final model with the policy alone on all of ``--data``, as ``agc-zoo eval`` does, and writes
+``FOLDER/evaluations.npz`` and ``FOLDER/model_rows.npz`` in the callback's format (results: minus each segment's
+total cost), ``FOLDER/curve.png`` (``agc-zoo plot curves``'s figure, with the ``--level`` lines) and
+``FOLDER/curve.md``, the table it prints.
 """
 
 import argparse
@@ -28,10 +29,12 @@ def main() -> None:
     parser.add_argument("run", type=Path)
     parser.add_argument("--data", required=True)
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--every", type=int, default=1, help="only checkpoints at multiples of this many env steps")
     parser.add_argument("--level", action="append", default=[], help="LABEL=COST")
     parser.add_argument("--model")
     args = parser.parse_args()
-    checkpoints = sorted(args.run.glob("rl_model_*_steps.zip"), key=lambda p: int(re.findall(r"\d+", p.name)[0]))
+    steps_of = {p: int(re.findall(r"\d+", p.name)[0]) for p in args.run.glob("rl_model_*_steps.zip")}
+    checkpoints = sorted((p for p, n in steps_of.items() if n % args.every == 0), key=steps_of.get)
     final = args.run / "TinyPhysics-v0.zip"
     if not checkpoints and not final.is_file():
         raise SystemExit(f"checkpoint_curve.py: {args.run} holds no rl_model_<steps>_steps.zip and no TinyPhysics-v0.zip")
@@ -63,7 +66,7 @@ def main() -> None:
     lines += [f"| {label} (level) | | | {cost:.2f} | |" for label, cost in levels.items()]
     (args.out / "curve.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    learning_curves({f"{type(trained).__name__}, every checkpoint": args.out}, args.out / "curve.png", levels)
+    learning_curves({f"{type(trained).__name__}, checkpoints": args.out}, args.out / "curve.png", levels)
     print(f"wrote {args.out}/evaluations.npz, model_rows.npz, curve.md, curve.png")
 
 
