@@ -1,0 +1,45 @@
+action_variance: 0.01
+actor_solve: true
+batch_size: 256
+bc_steps: 0
+buffer_size: 100000
+dirichlet_alpha: 0.5
+ent_coef: 0.0
+episode_steps: 100
+eval_freq: 4800
+exploration_weight: 0.1
+gamma: 0.99
+l2_coef: 0.0001
+learning_rate: 0.001
+mcts_depth: 3
+mcts_simulations: 32
+n_envs: 1
+n_epochs: 20
+n_timesteps: 19200
+n_workers: 16
+policy: ResidualPolicy
+policy_kwargs: dict(net_arch=dict(pi=[], vf=[256, 256]), activation_fn=nn.ReLU, log_std_init=-2)
+ridge: 1.0
+search_kwargs:
+  choose: mean
+  damping: 0.1
+  expected_cost: true
+  gauss_newton: true
+  hold: 5
+  horizon: 9
+  include_prior: true
+  knots: 4
+  nearest_tokens: true
+  plan: 10
+  recentre: true
+  sigma_decay: 0.5
+  smooth_cost: 50.0
+  transitions: expected
+  variance_cost: 20.0
+  warm_start: true
+  warmup_steers: true
+  wave: 8
+temperature: 0.3
+vf_coef: 0.5
+widening_alpha: 1.0
+widening_k: 1
