@@ -76,14 +76,7 @@ class ControlTask:
         self.sim.step(np.asarray(action, dtype=np.float64).reshape(len(self)), uniforms)
         return -self.sim.step_cost(t)
 
-    def branch(
-        self,
-        rows: np.ndarray,
-        rng: np.random.Generator,
-        expected: bool = False,
-        model=None,
-        nearest: bool = False,
-        warmup: np.ndarray | None = None,
-    ) -> "ControlTask":
-        """Copies of the chosen rows (repeats allowed) that draw from ``rng``; see :meth:`BatchSim.branch`."""
-        return ControlTask(self.sim.branch(rows, rng, expected, model, nearest, warmup), self.pid.take(rows))
+    def branch(self, rows: np.ndarray, rng: np.random.Generator, *options, **named) -> "ControlTask":
+        """Copies of the chosen rows (repeats allowed) that draw from ``rng``; the options are
+        :meth:`BatchSim.branch`'s."""
+        return ControlTask(self.sim.branch(rows, rng, *options, **named), self.pid.take(rows))
