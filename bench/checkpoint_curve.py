@@ -21,7 +21,7 @@ from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import load_trained, make_factory
-from sb3_agc.zoo.plots import learning_curves
+from sb3_agc.zoo.plots import learning_curves, parse_levels
 
 
 def main() -> None:
@@ -38,10 +38,7 @@ def main() -> None:
     final = args.run / "TinyPhysics-v0.zip"
     if not checkpoints and not final.is_file():
         raise SystemExit(f"checkpoint_curve.py: {args.run} holds no rl_model_<steps>_steps.zip and no TinyPhysics-v0.zip")
-    levels = {}
-    for item in args.level:
-        label, _, cost = item.rpartition("=")
-        levels[label] = float(cost)
+    levels = parse_levels(args.level)
     physics = PhysicsModel(resolve_model(args.model))
     segments = resolve_segments(args.data)
     rows = {}

@@ -14,7 +14,7 @@ from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import Segment, read_segment
 from sb3_agc.zoo.evaluation import make_factory
-from sb3_agc.zoo.plots import learning_curves, trajectories
+from sb3_agc.zoo.plots import learning_curves, parse_levels, trajectories
 
 app = typer.Typer(help="Figures as PNG.", no_args_is_help=True)
 
@@ -29,15 +29,7 @@ def curves_command(
 ) -> None:
     """Evaluation cost against env steps and model rows, all runs on one figure."""
     check_writable(out)
-    levels = {}
-    for item in level or []:
-        label, _, cost = item.rpartition("=")
-        try:
-            levels[label] = float(cost)
-        except ValueError:
-            raise AGCError(f"--level {item!r}: give LABEL=COST, e.g. pid=84.85") from None
-        if not label:
-            raise AGCError(f"--level {item!r}: give LABEL=COST, e.g. pid=84.85")
+    levels = parse_levels(level or [])
     labels = {label_of(str(run / "x.zip")) + (f" ({run.name})" if run.name.startswith(ENV_ID) else ""): run for run in runs}
     console.print(f"wrote {learning_curves(labels, out, levels)}")
 

@@ -26,6 +26,20 @@ def pyplot():
     return plt
 
 
+def parse_levels(items: list[str]) -> dict[str, float]:
+    """Reference costs given as ``LABEL=COST`` (the label may hold ``=``), for :func:`learning_curves`."""
+    levels = {}
+    for item in items:
+        label, _, cost = item.rpartition("=")
+        try:
+            levels[label] = float(cost)
+        except ValueError:
+            label = ""
+        if not label:
+            raise AGCError(f"--level {item!r}: give LABEL=COST, e.g. pid=84.85")
+    return levels
+
+
 def learning_curves(runs: dict[str, Path], out: Path, levels: dict[str, float] | None = None) -> Path:
     """Evaluation cost (minus the mean evaluation return) of each run against env steps and against model rows.
 
