@@ -5,7 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sb3_agc.envs.task import ControlTask
+from sb3_agc.algos import AlphaGoControl
+from sb3_agc.envs import TinyPhysicsVecEnv
+from sb3_agc.envs.task import WARMUP_SHOWN, ControlTask, warmup_estimates
 from sb3_agc.errors import AGCError
 from sb3_agc.search import GuidedMCTS, preset
 from sb3_agc.sim.constants import CONTROL_START_IDX
@@ -64,3 +66,29 @@ def test_a_bad_estimator_file_is_one_error(tmp_path):
     bad.write_text("not numpy")
     with pytest.raises(AGCError, match="not a warm-up steer estimator"):
         SteerEstimator.load(bad)
+
+
+def test_observations_can_show_the_estimates_in_place_of_the_hidden_warm_up_steers(model, segments):
+    plain = ControlTask.start(model, segments[:3])
+    task = ControlTask.start(model, segments[:3], warmup_steers=True)
+    steers = slice(201, 251)  # the observation's last 50 steers (sb3_agc.envs.features)
+    estimates = SteerEstimator.load()(task.sim.data, task.sim.seg, WARMUP_SHOWN)
+    np.testing.assert_array_equal(task.observe()[:, steers], estimates.astype(np.float32))
+    assert not plain.observe()[:, steers].any()  # the default shows 0 there, as models trained on it expect
+    others = np.delete(np.arange(task.observe().shape[1]), np.arange(201, 251))
+    np.testing.assert_array_equal(task.observe()[:, others], plain.observe()[:, others])
+    for _ in range(30):
+        task.step(task.expert_action())
+    obs = task.observe()[:, steers]
+    np.testing.assert_array_equal(obs[:, :20], estimates[:, 30:].astype(np.float32))  # they slide out of the history
+    np.testing.assert_array_equal(obs[:, 20:], task.sim.action[:, CONTROL_START_IDX : task.sim.t].astype(np.float32))
+    branch = task.branch(np.array([2, 0]), np.random.default_rng(0))
+    np.testing.assert_array_equal(branch.observe(), task.observe()[[2, 0]])
+
+
+def test_a_learner_and_its_env_must_agree_on_the_observation(model):
+    env = TinyPhysicsVecEnv(2, model=model, warmup_steers=True)
+    np.testing.assert_array_equal(env.reset()[:, 201:251], warmup_estimates(env.task.sim).astype(np.float32))
+    learner = AlphaGoControl("ResidualPolicy", TinyPhysicsVecEnv(2, model=model), warmup_steers=True, n_workers=2)
+    with pytest.raises(AGCError, match="warmup_steers"):
+        learner.learn(2)

@@ -25,6 +25,7 @@ TINY = {
         "mcts_simulations:2",
         "bc_steps:2",
         "eval_freq:16",
+        "warmup_steers:True",
         "search_kwargs:dict(samples=2, horizon=1)",
     ],
     "PPO": ["n_envs:2", "n_steps:8", "batch_size:16", "n_epochs:1", "eval_freq:16"],

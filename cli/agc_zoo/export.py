@@ -76,7 +76,7 @@ def export_command(
         if out.exists() and not out.is_dir():
             raise AGCError(f"{out}: is a file; challenge export writes into a folder")
         name = name or (algo_name or "policy").lower()
-        refuse_overwrite([out / f"{name}.py", out / f"{name}.onnx"], force)
-        written = list(export_challenge(load_trained(Path(spec), algo_name), out, name, algo_name or "SB3"))
+        refuse_overwrite([out / f"{name}.py", out / f"{name}.onnx", out / f"{name}_warmup.npz"], force)
+        written = export_challenge(load_trained(Path(spec), algo_name), out, name, algo_name or "SB3")
     for path in written:
         console.print(f"wrote {path}")

@@ -17,7 +17,7 @@ from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
-from sb3_agc.zoo.evaluation import policy_function
+from sb3_agc.zoo.evaluation import policy_function, shows_warmup_steers
 from sb3_agc.zoo.registry import canonical
 from sb3_agc.zoo.training import Run, build_kwargs, next_run_folder, parse_params, read_config, split_segments
 
@@ -128,7 +128,7 @@ def train_command(
 def report(learner, physics: PhysicsModel, segments: list, name: str) -> None:
     """The trained policy's cost beside the PID's on the held-back segments."""
     act = policy_function(learner, learner.get_vec_normalize_env())
-    trained = evaluate(physics, segments, lambda sim: PolicyController(sim, act))
+    trained = evaluate(physics, segments, lambda sim: PolicyController(sim, act, shows_warmup_steers(learner)))
     pid = evaluate(physics, segments, controller_factory("pid"))
     table = Table(title=f"held-back segments ({len(segments)})")
     for column in ("controller", "lataccel_cost", "jerk_cost", "total_cost"):

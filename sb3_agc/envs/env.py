@@ -28,6 +28,8 @@ class TinyPhysicsEnv(gym.Env):
     :param segment: a file name to always play; by default each reset samples one
     :param model: the ``.onnx`` file or a loaded model (default: AGC_MODEL, the cache, or a download)
     :param num_segs: use only the first N segments
+    :param warmup_steers: observations show estimated warm-up steers where they show 0 otherwise
+        (:func:`~sb3_agc.envs.task.warmup_estimates`)
     """
 
     metadata = {"render_modes": []}
@@ -38,15 +40,17 @@ class TinyPhysicsEnv(gym.Env):
         segment: str | None = None,
         model: str | Path | PhysicsModel | None = None,
         num_segs: int | None = None,
+        warmup_steers: bool = False,
     ):
         self.model = load_model(model)
+        self.warmup_steers = warmup_steers
         self.pool = SegmentPool.resolve(data, segment, num_segs)
         self.observation_space, self.action_space = spaces()
         self.task: ControlTask | None = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self.task = ControlTask.start(self.model, self.pool.sample(self.np_random, 1))
+        self.task = ControlTask.start(self.model, self.pool.sample(self.np_random, 1), warmup_steers=self.warmup_steers)
         return self.task.observe()[0], {"segment": self.task.sim.data.names[0]}
 
     def step(self, action):

@@ -17,8 +17,9 @@ slice                 size   content
 54:103                49     future roll lateral acceleration
 103:152               49     future v_ego / 30
 152:201               49     future a_ego
-201:251               50     the last 50 steer actions, oldest first; 0 for warm-up steps (before step 100), whose
-                             logged steer a controller is never shown
+201:251               50     the last 50 steer actions, oldest first; for warm-up steps (before step 100), whose
+                             logged steer a controller is never shown, 0 or (the ``warmup_steers`` option) estimates
+                             read off the shown lateral accelerations and states (``sb3_agc.sim.warmup``)
 251:301               50     the last 50 lateral accelerations, oldest first
 301                   1      PID error ``target - current``
 302                   1      PID integral including this step's error, / 10
@@ -46,7 +47,7 @@ def observation(target, current, state, future, past_action, past_lataccel, inte
     :param current: current lateral acceleration ``[rows]``
     :param state: ``(roll_lataccel, v_ego, a_ego)``, each ``[rows]``
     :param future: ``(lataccel, roll_lataccel, v_ego, a_ego)`` of the plan, each ``[rows, PLAN_STEPS]`` (padded)
-    :param past_action: ``[rows, HISTORY]`` steer actions, oldest first, 0 for warm-up steps
+    :param past_action: ``[rows, HISTORY]`` steer actions, oldest first, 0 or estimates for warm-up steps
     :param past_lataccel: ``[rows, HISTORY]`` lateral accelerations, oldest first
     :param integral: the PID's error integral before this step ``[rows]``
     :param prev_error: the PID's previous error ``[rows]``

@@ -11,8 +11,16 @@ from sb3_agc.sim.batch import BatchSim
 from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX, FUTURE_PLAN_STEPS
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import Segment, SegmentBatch
+from sb3_agc.sim.warmup import SteerEstimator
 
 EPISODE_STEPS = COST_END_IDX - CONTROL_START_IDX
+WARMUP_SHOWN = np.arange(CONTROL_START_IDX - HISTORY, CONTROL_START_IDX)  # the warm-up steps an observation's history holds
+
+
+def warmup_estimates(sim: BatchSim) -> np.ndarray:
+    """The estimated warm-up steers of steps ``WARMUP_SHOWN`` for each row of ``sim`` (:mod:`sb3_agc.sim.warmup`:
+    read off the shown lateral accelerations and states, never a steer), ``[rows, HISTORY]``."""
+    return SteerEstimator.load()(sim.data, sim.seg, WARMUP_SHOWN)
 
 
 class ControlTask:
@@ -23,18 +31,27 @@ class ControlTask:
 
     :param sim: a batch at step CONTEXT_LENGTH, or further on for a branch
     :param pid: the PID state of each row
+    :param warmup: per row, the estimates (:func:`warmup_estimates`) that observations show in place of the warm-up
+        steers, which a controller is never shown; None: 0 there
     """
 
-    def __init__(self, sim: BatchSim, pid: BatchPID):
+    def __init__(self, sim: BatchSim, pid: BatchPID, warmup: np.ndarray | None = None):
         self.sim = sim
         self.pid = pid
+        self.warmup = warmup
         while self.sim.t < CONTROL_START_IDX:
             self.step(self.pid.peek(*self.errors_inputs()))
 
     @classmethod
-    def start(cls, model: PhysicsModel, segments: list[Segment], gains=OFFICIAL_GAINS) -> "ControlTask":
-        """A task at the first control step of each segment (the warm-up simulated)."""
-        return cls(BatchSim(model, SegmentBatch.stack(segments)), BatchPID.zeros(len(segments), gains))
+    def start(
+        cls, model: PhysicsModel, segments: list[Segment], gains=OFFICIAL_GAINS, warmup_steers: bool = False
+    ) -> "ControlTask":
+        """A task at the first control step of each segment (the warm-up simulated).
+
+        :param warmup_steers: observations show estimated warm-up steers (see ``warmup``)
+        """
+        sim = BatchSim(model, SegmentBatch.stack(segments))
+        return cls(sim, BatchPID.zeros(len(segments), gains), warmup_estimates(sim) if warmup_steers else None)
 
     def __len__(self) -> int:
         return len(self.sim)
@@ -55,12 +72,14 @@ class ControlTask:
         t, s, d, sim = self.sim.t, self.sim.seg, self.sim.data, self.sim
         future = slice(t + 1, t + FUTURE_PLAN_STEPS)
         past = slice(t - HISTORY, t)
-        shown = np.arange(t - HISTORY, t) >= CONTROL_START_IDX  # warm-up steers are never shown to a controller
+        steps = np.arange(t - HISTORY, t)
+        shown = steps >= CONTROL_START_IDX  # warm-up steers are never shown to a controller
+        hidden = 0.0 if self.warmup is None else self.warmup[:, np.clip(steps - WARMUP_SHOWN[0], 0, HISTORY - 1)]
         return observation(
             *self.errors_inputs(),
             (d.roll_lataccel[s, t], d.v_ego[s, t], d.a_ego[s, t]),
             (d.target[s, future], d.roll_lataccel[s, future], d.v_ego[s, future], d.a_ego[s, future]),
-            np.where(shown, sim.action[:, past], 0.0),
+            np.where(shown, sim.action[:, past], hidden),
             sim.lataccel[:, past],
             self.pid.integral,
             self.pid.prev_error,
@@ -79,4 +98,5 @@ class ControlTask:
     def branch(self, rows: np.ndarray, rng: np.random.Generator, *options, **named) -> "ControlTask":
         """Copies of the chosen rows (repeats allowed) that draw from ``rng``; the options are
         :meth:`BatchSim.branch`'s."""
-        return ControlTask(self.sim.branch(rows, rng, *options, **named), self.pid.take(rows))
+        warmup = None if self.warmup is None else self.warmup[rows]
+        return ControlTask(self.sim.branch(rows, rng, *options, **named), self.pid.take(rows), warmup)

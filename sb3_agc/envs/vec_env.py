@@ -23,6 +23,7 @@ class TinyPhysicsVecEnv(VecEnv):
     :param num_segs: see :class:`~sb3_agc.envs.env.TinyPhysicsEnv`
     :param seed: seed of the segment sampler
     :param segments: the segments to sample from (CSV paths or built-in segments), in place of ``data``/``num_segs``
+    :param warmup_steers: see :class:`~sb3_agc.envs.env.TinyPhysicsEnv`
     """
 
     render_mode = None
@@ -35,10 +36,12 @@ class TinyPhysicsVecEnv(VecEnv):
         num_segs: int | None = None,
         seed: int | None = None,
         segments: list | None = None,
+        warmup_steers: bool = False,
     ):
         observation_space, action_space = spaces()
         super().__init__(n_envs, observation_space, action_space)
         self.model = load_model(model)
+        self.warmup_steers = warmup_steers
         self.pool = SegmentPool(segments) if segments is not None else SegmentPool.resolve(data, num_segs=num_segs)
         self.rng = np.random.default_rng(seed)
         self.task: ControlTask | None = None
@@ -51,7 +54,7 @@ class TinyPhysicsVecEnv(VecEnv):
 
     def _start(self) -> np.ndarray:
         self.episode = (self.rng.bit_generator.state, [])
-        self.task = ControlTask.start(self.model, self.pool.sample(self.rng, self.num_envs))
+        self.task = ControlTask.start(self.model, self.pool.sample(self.rng, self.num_envs), warmup_steers=self.warmup_steers)
         return self.task.observe()
 
     def snapshot(self) -> dict:

@@ -10,7 +10,7 @@ the same actions as :class:`~sb3_agc.search.planner.Planner` does for the same s
 import numpy as np
 
 from sb3_agc.controllers import OFFICIAL_GAINS, BatchPID
-from sb3_agc.envs.task import ControlTask
+from sb3_agc.envs.task import ControlTask, warmup_estimates
 from sb3_agc.search.config import SearchConfig
 from sb3_agc.search.mcts import GuidedMCTS, PolicyFn, ValueFn
 from sb3_agc.sim.batch import BatchSim
@@ -26,12 +26,21 @@ class OnlinePlanner:
     :param config: the search settings
     :param policy: see :class:`GuidedMCTS`
     :param value: see :class:`GuidedMCTS`
+    :param warmup_steers: the observations that ``policy`` and ``value`` read show estimated warm-up steers (see
+        :class:`~sb3_agc.search.planner.Planner`), estimated from what the first control step shows
     """
 
     def __init__(
-        self, model: PhysicsModel, config: SearchConfig, policy: PolicyFn | None = None, value: ValueFn | None = None
+        self,
+        model: PhysicsModel,
+        config: SearchConfig,
+        policy: PolicyFn | None = None,
+        value: ValueFn | None = None,
+        warmup_steers: bool = False,
     ):
         self.model = model
+        self.warmup_steers = warmup_steers
+        self.warmup: np.ndarray | None = None
         self.search = GuidedMCTS(config, policy, value)
         self.pid = BatchPID.zeros(1, OFFICIAL_GAINS)
         self.t = CONTEXT_LENGTH  # the step of the next call: the simulator calls on every step from CONTEXT_LENGTH
@@ -46,7 +55,10 @@ class OnlinePlanner:
         seen["lataccel"].append(float(target_lataccel))  # a placeholder until the next call tells
         target, current = np.array([target_lataccel]), np.array([current_lataccel])
         if self.t >= CONTROL_START_IDX:
-            action = float(self.search.search(ControlTask(self._sim(future_plan), self.pid)).action[0])
+            sim = self._sim(future_plan)
+            if self.warmup_steers and self.warmup is None:
+                self.warmup = warmup_estimates(sim)
+            action = float(self.search.search(ControlTask(sim, self.pid, self.warmup)).action[0])
         else:
             action = float(self.pid.peek(target, current)[0])
         self.pid.update(target, current)

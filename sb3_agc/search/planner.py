@@ -17,10 +17,19 @@ class Planner(TaskController):
     :param config: the search settings
     :param policy: see :class:`GuidedMCTS`
     :param value: see :class:`GuidedMCTS`
+    :param warmup_steers: the observations that ``policy`` and ``value`` read show estimated warm-up steers (a model
+        trained so, see :class:`~sb3_agc.envs.controller.TaskController`)
     """
 
-    def __init__(self, sim: BatchSim, config: SearchConfig, policy: PolicyFn | None = None, value: ValueFn | None = None):
-        super().__init__(sim)
+    def __init__(
+        self,
+        sim: BatchSim,
+        config: SearchConfig,
+        policy: PolicyFn | None = None,
+        value: ValueFn | None = None,
+        warmup_steers: bool = False,
+    ):
+        super().__init__(sim, warmup_steers)
         self.search = GuidedMCTS(config, policy, value)
         self.last: SearchResult | None = None
 

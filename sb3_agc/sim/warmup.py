@@ -36,6 +36,14 @@ def features(lataccel: np.ndarray, roll: np.ndarray, v_ego: np.ndarray, a_ego: n
     return np.concatenate([base, base / speed, base / speed**2, base * speed, speed, 1 / speed], axis=1)
 
 
+def estimate(columns: tuple, steps, centre, scale, weights, bias) -> np.ndarray:
+    """The estimated steers of ``steps`` for rows of segment columns ``(lataccel, roll, v_ego, a_ego)``, each
+    ``[rows, T]``: ``[rows, len(steps)]``. A row-wise sum, not a matrix product, so that a row's estimate does not
+    depend on the rows beside it. Like :func:`features` it needs only numpy: exported controllers copy both."""
+    steer = [np.sum((features(*columns, k) - centre) / scale * weights, axis=1) + bias for k in steps]
+    return np.clip(np.stack(steer, axis=1), *STEER_RANGE)
+
+
 @dataclass(frozen=True)
 class SteerEstimator:
     """``steer = ((features - centre) / scale) @ weights + bias``, clipped to the steer range.
@@ -51,14 +59,13 @@ class SteerEstimator:
     weights: np.ndarray
     bias: float
 
-    def __call__(self, data: SegmentBatch, seg: np.ndarray) -> np.ndarray:
-        """The estimated steers of steps ``ESTIMATED`` for rows ``seg`` of ``data``, ``[rows, 20]``."""
+    def __call__(self, data: SegmentBatch, seg: np.ndarray, steps: np.ndarray = ESTIMATED) -> np.ndarray:
+        """The estimated steers of warm-up ``steps`` (default: those a context can hold) for rows ``seg`` of
+        ``data``, ``[rows, len(steps)]``; every step's estimate reads steps up to ``CONTROL_START_IDX + 5`` at most."""
+        if not (np.all(steps >= CONTEXT_LENGTH - LAGS[0]) and np.all(steps < CONTROL_START_IDX)):
+            raise ValueError(f"warm-up steer estimates exist for steps {CONTEXT_LENGTH - LAGS[0]}..{CONTROL_START_IDX - 1}")
         columns = (data.target[seg], data.roll_lataccel[seg], data.v_ego[seg], data.a_ego[seg])
-        # a row-wise sum, not a matrix product, so that a row's estimate does not depend on the rows beside it
-        steer = [
-            np.sum((features(*columns, k) - self.centre) / self.scale * self.weights, axis=1) + self.bias for k in ESTIMATED
-        ]
-        return np.clip(np.stack(steer, axis=1), *STEER_RANGE)
+        return estimate(columns, steps, self.centre, self.scale, self.weights, self.bias)
 
     def save(self, path: Path) -> None:
         np.savez(path, centre=self.centre, scale=self.scale, weights=self.weights, bias=self.bias)

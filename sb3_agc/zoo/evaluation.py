@@ -36,6 +36,12 @@ def policy_function(model: BaseAlgorithm, normalization: VecNormalize | None = N
     return act
 
 
+def shows_warmup_steers(model: BaseAlgorithm) -> bool:
+    """Whether ``model`` was trained on observations that show estimated warm-up steers (AlphaGoControl's
+    ``warmup_steers``), so that whatever plays it must build them so too."""
+    return bool(getattr(model, "warmup_steers", False))
+
+
 def algo_from_path(path: Path) -> str | None:
     """The algorithm named by a model's folders (``logs/<algo>/...``, ``models/<Algo>/...``), if any."""
     for part in reversed(Path(path).resolve().parts[:-1]):
@@ -105,10 +111,11 @@ def make_factory(
     if spec.endswith(".zip"):
         model = load_trained(Path(spec), algo)
         act = policy_function(model, saved_normalization(Path(spec)))
+        shows = shows_warmup_steers(model)
         if config is None:
-            return lambda sim: PolicyController(sim, act)
+            return lambda sim: PolicyController(sim, act, shows)
         value = getattr(model, "policy_value", None)
-        return lambda sim: Planner(sim, config, policy=act, value=value)
+        return lambda sim: Planner(sim, config, policy=act, value=value, warmup_steers=shows)
     if config is not None:
         return lambda sim: Planner(sim, config)
     if settings or search:

@@ -3,8 +3,9 @@
 The ONNX graph maps observations ``[batch, 304]`` (float32, input ``obs``) to the deterministic action ``[batch, 1]``
 (output ``action``), post-processed as ``model.predict`` does: clipped to the action space, or unscaled from a squashed
 policy's [-1, 1]. The policy's challenge controller is one ``.py`` file beside its ``.onnx``: it builds the observation
-from the official ``update()`` arguments with the env's own feature code (:mod:`sb3_agc.envs.features`, copied in) and
-needs only numpy and onnxruntime. A planner's challenge controller runs the guided search inside ``update()``
+from the official ``update()`` arguments with the env's own feature code (:mod:`sb3_agc.envs.features`, copied in, and
+for a policy trained on estimated warm-up steers the estimator's, :mod:`sb3_agc.sim.warmup`, with its coefficients
+beside it) and needs only numpy and onnxruntime. A planner's challenge controller runs the guided search inside ``update()``
 (:class:`~sb3_agc.search.online.OnlinePlanner`) with the installed ``sb3_agc``, on the simulator model copied beside it
 (and, for a search around a trained policy, that policy's ``.zip``).
 """
@@ -25,9 +26,10 @@ from sb3_agc.envs import features
 from sb3_agc.errors import AGCError
 from sb3_agc.files import atomic_write
 from sb3_agc.search import OnlinePlanner, SearchConfig
+from sb3_agc.sim import warmup
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.zoo.evaluation import load_trained, policy_function
+from sb3_agc.zoo.evaluation import load_trained, policy_function, shows_warmup_steers
 
 
 class DeterministicPolicy(torch.nn.Module):
@@ -85,6 +87,7 @@ CONTEXT_LENGTH = {context}
 CONTROL_START_IDX = {control_start}
 STEER_RANGE = {steer_range}
 PID_GAINS = {gains}
+WARMUP = {warmup!r}  # the warm-up steer estimator beside this file, if the policy's observations show its estimates
 
 
 class Controller(BaseController):
@@ -96,14 +99,19 @@ class Controller(BaseController):
         path = Path(__file__).with_name("{onnx_name}")
         self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
         self.t = CONTEXT_LENGTH  # the simulator step of the next call: it calls on every step from CONTEXT_LENGTH
-        self.actions = [0.0] * HISTORY  # warm-up steers are not shown to controllers: 0, as in the env
+        self.actions = [0.0] * HISTORY  # warm-up steers are not shown to controllers: 0 or estimates, as in the env
         self.lataccels = []
+        self.seen = ([], [], [], [])  # target, roll, v_ego, a_ego of every step so far, for the warm-up estimates
         self.integral = 0.0
         self.prev_error = 0.0
 
     def update(self, target_lataccel, current_lataccel, state, future_plan):
         self.lataccels.append(current_lataccel)
+        for seen, now in zip(self.seen, (target_lataccel, *state)):
+            seen.append(now)
         error = target_lataccel - current_lataccel
+        if self.t == CONTROL_START_IDX and WARMUP:
+            self.actions = _warmup_steers(self.seen, future_plan)
         if self.t >= CONTROL_START_IDX:
             plan = [_padded(values, now) for values, now in zip(future_plan, (target_lataccel, *state))]
             obs = observation(
@@ -127,6 +135,15 @@ class Controller(BaseController):
         return action
 
 
+def _warmup_steers(seen, future_plan):
+    """The estimated steers of the last HISTORY warm-up steps, from what update() has shown up to now."""
+    columns = tuple(np.array([[0.0] * CONTEXT_LENGTH + s + list(f)]) for s, f in zip(seen, future_plan))
+    with np.load(Path(__file__).with_name(WARMUP)) as f:
+        coefficients = f["centre"], f["scale"], f["weights"], float(f["bias"])
+    steps = range(CONTROL_START_IDX - HISTORY, CONTROL_START_IDX)
+    return [float(x) for x in estimate(columns, steps, *coefficients)[0]]
+
+
 def _padded(values, now):
     """A plan row of PLAN_STEPS values, repeating its last value past the segment's end (``now`` if it is empty)."""
     values = list(values) or [now]
@@ -139,14 +156,21 @@ def check_name(name: str) -> None:
         raise AGCError(f"controller name {name!r} must be a Python identifier (the challenge imports it as a module)")
 
 
-def export_challenge(model: BaseAlgorithm, folder: Path, name: str, algo: str) -> tuple[Path, Path]:
-    """Write ``folder/<name>.py`` and ``folder/<name>.onnx``: a controller the official challenge loads as
-    ``--controller <name>`` when the two files are copied into its ``controllers/`` folder."""
+def export_challenge(model: BaseAlgorithm, folder: Path, name: str, algo: str) -> list[Path]:
+    """Write ``folder/<name>.py`` and ``folder/<name>.onnx`` (and ``<name>_warmup.npz``, the warm-up steer
+    estimator, for a policy whose observations show its estimates): a controller the official challenge loads as
+    ``--controller <name>`` when the files are copied into its ``controllers/`` folder."""
     check_name(name)
     folder = Path(folder)
     onnx_path = export_onnx(model, folder / f"{name}.onnx")
     source = inspect.getsource(features)
+    warmup_path = folder / f"{name}_warmup.npz" if shows_warmup_steers(model) else None
+    if warmup_path is not None:  # the estimator's numpy code, and its coefficients beside the controller
+        source += f"\n\nLAGS = np.arange({warmup.LAGS[0]}, {warmup.LAGS[-1] + 1})\n\n\n"
+        source += inspect.getsource(warmup.features) + "\n\n" + inspect.getsource(warmup.estimate)
+        atomic_write(warmup_path, lambda tmp: shutil.copyfile(warmup.SHIPPED, tmp))
     source += CONTROLLER.format(
+        warmup=warmup_path and warmup_path.name,
         context=CONTEXT_LENGTH,
         control_start=CONTROL_START_IDX,
         steer_range=tuple(float(x) for x in STEER_RANGE),
@@ -160,7 +184,7 @@ def export_challenge(model: BaseAlgorithm, folder: Path, name: str, algo: str) -
         Path(tmp).write_text(source)
 
     atomic_write(py_path, write)
-    return py_path, onnx_path
+    return [py_path, onnx_path, *([warmup_path] if warmup_path else [])]
 
 
 PLANNER = '''"""{title}, exported by sb3-agc: the guided search runs inside the official update().
@@ -204,7 +228,8 @@ def online_planner(model: Path, settings: dict, policy: tuple[str, Path] | None 
     of the process."""
     prior = _trained(*policy) if policy else None
     value = getattr(prior, "policy_value", None)
-    return OnlinePlanner(_physics(Path(model)), SearchConfig(**settings), prior and policy_function(prior), value)
+    shows = prior is not None and shows_warmup_steers(prior)
+    return OnlinePlanner(_physics(Path(model)), SearchConfig(**settings), prior and policy_function(prior), value, shows)
 
 
 def export_planner(

@@ -273,7 +273,8 @@ class Run:
 
     def _build(self) -> BaseAlgorithm:
         n_envs = int(self.hyperparams.get("n_envs", 1))
-        env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments)
+        shows = {"warmup_steers": bool(self.kwargs.get("warmup_steers", False))}  # the learner's observation option
+        env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments, **shows)
         env = VecMonitor(env, str(self.folder / "0.monitor.csv"))
         if self.normalization is not None:
             env = normalized(env, self.normalization)
@@ -291,7 +292,8 @@ class Run:
         # The evaluation env has its own model instance, so ``physics.rows`` counts training rows only.
         eval_physics = PhysicsModel(self.physics.path)
         n_eval = min(len(self.eval_segments), 16)
-        eval_env = VecMonitor(TinyPhysicsVecEnv(n_eval, model=eval_physics, seed=self.seed + 1, segments=self.eval_segments))
+        eval_env = TinyPhysicsVecEnv(n_eval, model=eval_physics, seed=self.seed + 1, segments=self.eval_segments, **shows)
+        eval_env = VecMonitor(eval_env)
         if self.normalization is not None:
             eval_env = normalized(eval_env, self.normalization, evaluation=True)
         eval_freq = int(self.hyperparams.get("eval_freq", max(1, self.n_timesteps // 5)))

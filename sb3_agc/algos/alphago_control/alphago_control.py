@@ -49,7 +49,11 @@ class AlphaGoControl(BaseAlgorithm):
     iteration's segments plays the current policy's mean action while the search still labels every state, so the
     student learns from the states it reaches itself, not only from the search's. ``feature_noise`` adds Gaussian
     noise to the past lateral accelerations of the training observations, its std annealed linearly to a tenth of
-    ``feature_noise`` over the run.
+    ``feature_noise`` over the run. With ``warmup_steers`` the policy's observations show estimated warm-up steers
+    where they show 0 otherwise (:func:`~sb3_agc.envs.task.warmup_estimates`, read off what the first control step
+    shows): the search's branches hold such estimates in the model's context (its ``warmup_steers`` setting), and
+    its first actions follow them. The setting is saved with the model, and every controller that plays it (``agc-zoo
+    eval`` and ``export``) builds the same observations; an env given to the learner must have the same setting.
 
     With ``actor_solve``, each iteration's gradient steps are followed by a closed-form solve of the actor's last
     linear layer and log std on the whole buffer (:func:`~sb3_agc.algos.alphago_control.policies.solve_head`): the
@@ -90,6 +94,7 @@ class AlphaGoControl(BaseAlgorithm):
     :param policy_play: the share of each iteration's segments (from the second iteration) that play the policy
         while the search labels their states (DAgger); 0: the search plays every segment
     :param feature_noise: the std of the noise on the past lateral accelerations in training (m/s^2), at the start
+    :param warmup_steers: the observations' warm-up steer slots hold estimates instead of 0
     :param actor_solve: solve the actor's last layer in closed form after each iteration's gradient steps
     :param ridge: with ``actor_solve``, the ridge penalty on the layer's standardised inputs (summed squared errors' units)
     :param search_kwargs: further search settings
@@ -136,6 +141,7 @@ class AlphaGoControl(BaseAlgorithm):
         bc_steps: int = 0,
         policy_play: float = 0.0,
         feature_noise: float = 0.0,
+        warmup_steers: bool = False,
         actor_solve: bool = False,
         ridge: float = 1.0,
         search_kwargs: dict[str, Any] | None = None,
@@ -195,6 +201,7 @@ class AlphaGoControl(BaseAlgorithm):
         self.bc_steps = bc_steps
         self.policy_play = policy_play
         self.feature_noise = feature_noise
+        self.warmup_steers = warmup_steers
         self.actor_solve = actor_solve
         self.ridge = ridge
         self.search_kwargs = dict(search_kwargs or {})
@@ -275,11 +282,14 @@ class AlphaGoControl(BaseAlgorithm):
         if self.env is None:
             raise AGCError("AlphaGoControl needs a TinyPhysics env to learn: pass env= or call set_env()")
         try:
-            return self.env.get_attr("model")[0], self.env.get_attr("pool")[0]
+            model, pool, shows = (self.env.get_attr(name)[0] for name in ("model", "pool", "warmup_steers"))
         except AttributeError:
             raise AGCError(
                 "AlphaGoControl learns on TinyPhysics-v0 or TinyPhysicsVecEnv, whose simulator it searches"
             ) from None  # noqa: E501
+        if shows != self.warmup_steers:
+            raise AGCError(f"the env's warmup_steers is {shows}, the learner's {self.warmup_steers}: they must agree")
+        return model, pool
 
     def _make_search(self) -> GuidedMCTS:
         config = self.search_config()
@@ -288,7 +298,7 @@ class AlphaGoControl(BaseAlgorithm):
     def behaviour_clone(self, model: PhysicsModel, pool: SegmentPool, steps: int) -> float:
         """Fit the actor's mean to the PID on PID-driven states; returns the last loss."""
         rows_before = model.rows
-        task = ControlTask.start(model, pool.sample(self.rng, self.n_workers))
+        task = ControlTask.start(model, pool.sample(self.rng, self.n_workers), warmup_steers=self.warmup_steers)
         obs, expert = [], []
         while not task.done:
             obs.append(task.observe())
@@ -385,10 +395,12 @@ class AlphaGoControl(BaseAlgorithm):
         steps = min(self.episode_steps, -(-(total_timesteps - self.num_timesteps) // len(segments)))  # the budget's end
         played = np.arange(len(segments)) < (round(self.policy_play * len(segments)) if self.iterations else 0)
         if self.ray_actors:
-            episode, spent = self._ray_collector(model).episode(self.search_config(), self.policy, segments, steps, played)
+            collector = self._ray_collector(model)
+            episode, spent = collector.episode(self.search_config(), self.policy, segments, steps, played, self.warmup_steers)
             model.count(**spent)  # the actors' rows count as the learner's model's, as its callbacks and budgets read it
         else:
-            episode = search_episode(model, segments, self._make_search(), steps, self.policy_mean, played)
+            search = self._make_search()
+            episode = search_episode(model, segments, search, steps, self.policy_mean, played, self.warmup_steers)
         returns = np.zeros(len(segments))
         for batch, rewards in episode:
             self.replay_buffer.add(batch)

@@ -88,11 +88,20 @@ Steps = Iterator[tuple[SearchBatch, np.ndarray]]
 
 
 def search_episode(
-    model: PhysicsModel, segments: list[Segment], search, steps: int, student=None, played: np.ndarray | None = None
+    model: PhysicsModel,
+    segments: list[Segment],
+    search,
+    steps: int,
+    student=None,
+    played: np.ndarray | None = None,
+    warmup_steers: bool = False,
 ) -> Steps:
     """``steps`` control steps of search over ``segments`` from their first control step, one :func:`search_step`
-    (the distillation targets and the rewards) at a time; ``student`` and ``played`` as there."""
-    task = ControlTask.start(model, segments)
+    (the distillation targets and the rewards) at a time; ``student`` and ``played`` as there.
+
+    :param warmup_steers: the observations show estimated warm-up steers (:class:`ControlTask`'s ``warmup``)
+    """
+    task = ControlTask.start(model, segments, warmup_steers=warmup_steers)
     for _ in range(steps):
         yield search_step(task, search, student, played)
 

@@ -42,17 +42,18 @@ class SearchWorker:
         self.model = PhysicsModel(model_path, threads)
 
     def episode(
-        self, config: SearchConfig, policy: dict, segments: list[Segment], steps: int, played: np.ndarray
+        self, config: SearchConfig, policy: dict, segments: list[Segment], steps: int, played: np.ndarray, warmup_steers: bool
     ) -> tuple[Episode, dict]:
         """The local collector's episode (:func:`search_episode`) over ``segments``, with the learner's policy, which
-        the segments in ``played`` play (DAgger).
+        the segments in ``played`` play (DAgger); ``warmup_steers`` as there.
 
         :return: the episode's steps and the model calls and rows they cost
         """
         net = rebuild(policy)
         search = GuidedMCTS(config, policy=partial(policy_mean, net), value=partial(policy_value, net))
         before = self.model.stats()
-        episode = list(search_episode(self.model, segments, search, steps, partial(policy_mean, net), played))
+        student = partial(policy_mean, net)
+        episode = list(search_episode(self.model, segments, search, steps, student, played, warmup_steers))
         return episode, {k: v - before[k] for k, v in self.model.stats().items()}
 
 
@@ -81,10 +82,16 @@ class RayCollector:
         self.actors = start_actors(SearchWorker, (Path(model_path).resolve(), 1), actors, num_gpus=gpus)
 
     def episode(
-        self, config: SearchConfig, policy: ActorCriticPolicy, segments: list[Segment], steps: int, played: np.ndarray
+        self,
+        config: SearchConfig,
+        policy: ActorCriticPolicy,
+        segments: list[Segment],
+        steps: int,
+        played: np.ndarray,
+        warmup_steers: bool = False,
     ) -> tuple[Episode, dict[str, int]]:
         """Search ``segments``, split evenly over the actors in order, for ``steps`` control steps; the segments in
-        ``played`` play the policy's action instead of the search's.
+        ``played`` play the policy's action instead of the search's; ``warmup_steers`` as in :func:`search_episode`.
 
         An actor that dies costs only its part, which Ray searches again on the restarted actor, with the same result.
 
@@ -93,7 +100,7 @@ class RayCollector:
         share = -(-len(segments) // len(self.actors))
         shipped = self.ray.put(snapshot(policy))  # once for all the actors
         starts = range(0, len(segments), share)
-        tasks = [(config, shipped, segments[i : i + share], steps, played[i : i + share]) for i in starts]
+        tasks = [(config, shipped, segments[i : i + share], steps, played[i : i + share], warmup_steers) for i in starts]
         found = list(map_actors(self.actors, "episode", tasks))
         spent = {k: sum(counts[k] for _, counts in found) for k in ("model_calls", "model_rows")}
         return merge([episode for episode, _ in found]), spent
