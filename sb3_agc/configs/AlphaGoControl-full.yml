@@ -29,6 +29,7 @@ TinyPhysics-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   l2_coef: 0.0001
+  warmup_steers: true
   actor_solve: true
   ridge: 1.0
   bc_steps: 0

@@ -1,5 +1,5 @@
 # rl-zoo3 format, keyed by env id. `agc-zoo train AlphaGoControl` uses this entry (the quickstart): 4,800 searched
-# states, 1,851,920 model rows (380 per state), 1,295 s of one core here beside another run here.
+# states, 1,851,920 model rows (380 per state), 1,244 s of one core here beside another run here.
 # The collector is the planner's measured default, the `guided-mcts` preset (v5), spelled out in search_kwargs and the
 # mcts_* keys; each of the 3 iterations searches 16 fresh training segments for their first 100 control steps, so
 # that the student sees 48 segments rather than 12 long ones.
@@ -8,7 +8,10 @@
 # solved for them in closed form (actor_solve, ridge 1 on standardised features); the critic keeps its MLP. The
 # search's action is nearly linear in the observation (a ridge fit of its residual over the PID explains 99.7% of its
 # variance on 4,800 searched states); MLP actors and the Adam-only linear actor kept less of it
-# (zoo_results/distillation.md). Scored with the policy alone on ../shared/data/eval: 56.79, 0.669 of the PID's 84.85.
+# (zoo_results/distillation.md). The observation shows estimated warm-up steers (warmup_steers), the estimates that
+# the search's branches hold in the model's context: without them the student lost most of its teacher's lead in the
+# first 20 control steps. Scored with the policy alone on ../shared/data/eval: 47.13, 0.555 of the PID's 84.85
+# (without warmup_steers 56.79, 0.669).
 # configs/AlphaGoControl-paper.yml holds Table 3's full budget.
 TinyPhysics-v0:
   n_timesteps: 4800
@@ -34,6 +37,7 @@ TinyPhysics-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   l2_coef: 0.0001
+  warmup_steers: true
   actor_solve: true
   ridge: 1.0
   bc_steps: 0
