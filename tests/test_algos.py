@@ -258,3 +258,16 @@ def test_actor_solve_sets_the_head_after_each_iteration(env):
     assert max(policy_loss_gradients(model.policy, *states)) < 1e-3
     with pytest.raises(ValueError, match="ridge"):
         AlphaGoControl("ResidualPolicy", env, ridge=-1.0, **SEARCH)
+
+
+def test_a_handed_over_plan_search_rolls_out_the_policy_whose_closed_loop_its_plans_offset():
+    from sb3_agc.zoo.evaluation import search_config
+
+    assert search_config("model.zip", None, search=True).rollout == "policy"  # agc-zoo eval MODEL.zip --search
+    plans = {"plan": 4, "knots": 2, "warm_start": True}
+    for kwargs, rollout in (({"search_kwargs": plans}, "policy"), ({}, "pid")):
+        learner = AlphaGoControl("ResidualPolicy", None, prior_handover=1, _init_setup_model=False, **kwargs)
+        assert learner.search_config().prior == "pid"
+        learner.iterations = 1
+        config = learner.search_config()
+        assert (config.prior, config.rollout) == ("policy", rollout)  # the paper's one-step form keeps PID rollouts

@@ -146,6 +146,11 @@ def test_settings_are_checked():
         SearchConfig(depth=0)
     with pytest.raises(AGCError, match="needs a policy"):
         GuidedMCTS(SearchConfig(prior="policy"))
+    # a plan's offsets are from its prior's closed loop: offsets from the policy added to the PID's rollout diverged
+    # (guided-mcts around a trained policy with PID rollouts: 32,757 on four training segments; 41.49 with its rollout)
+    with pytest.raises(AGCError, match="rollout must be the prior's law"):
+        preset("guided-mcts", prior="policy")
+    assert preset("guided-mcts", prior="policy", rollout="policy").rollout == "policy"
     assert set(PRESETS) >= {
         "paper",
         "guided-mcts",

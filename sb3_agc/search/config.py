@@ -149,6 +149,10 @@ class SearchConfig:
             (self.samples >= 1, "samples must be at least 1"),
             (self.plan >= 0 and self.knots >= 1, "plan must be at least 0 and knots at least 1"),
             (self.plan == 0 or (self.guided_tree and self.prior != "uniform"), "plans need guided_tree and a prior"),
+            (
+                self.plan == 0 or self.rollout not in PRIORS or self.rollout == self.prior,
+                "a plan's offsets are from the prior's closed loop, so the rollout must be the prior's law too",
+            ),
             (0 < self.sigma_decay <= 1, "sigma_decay must be in (0, 1]"),
             (
                 not self.gauss_newton or (self.plan > 0 and self.transitions == "expected" and self.expected_cost),

@@ -61,7 +61,9 @@ class AlphaGoControl(BaseAlgorithm):
     (``net_arch=dict(pi=[], ...)``) that is the whole actor, which Adam alone does not settle in a few hundred steps.
 
     The search prior starts as the PID (the human prior); with ``prior_handover`` > 0 the proposals' centre moves to
-    the policy's mean from that iteration on (the rollouts below the root stay as configured). ``bc_steps``
+    the policy's mean from that iteration on (the rollouts below the root stay as configured, except in a plan search,
+    ``search_kwargs`` with ``plan`` > 0, whose plans are offsets from the prior's closed loop: there the rollouts that
+    followed the prior's law follow the policy too). ``bc_steps``
     optionally warm-starts the actor by behaviour cloning of the PID, so that a handed-over prior starts near it.
     ``search_kwargs`` passes any further :class:`~sb3_agc.search.SearchConfig` field (horizon, hold, samples, ...).
 
@@ -215,6 +217,8 @@ class AlphaGoControl(BaseAlgorithm):
 
     def search_config(self) -> SearchConfig:
         """The search settings implied by the hyperparameters (and the prior handed over so far)."""
+        handed = bool(self.prior_handover) and self.iterations >= self.prior_handover
+        planned = self.search_kwargs.get("plan", 0) > 0
         settings = {
             "simulations": self.mcts_simulations,
             "depth": self.mcts_depth,
@@ -225,8 +229,8 @@ class AlphaGoControl(BaseAlgorithm):
             "dirichlet_alpha": self.dirichlet_alpha,
             "temperature": self.temperature,
             "gamma": self.gamma,
-            "prior": "policy" if self.prior_handover and self.iterations >= self.prior_handover else self.prior,
-            "rollout": self.rollout,
+            "prior": "policy" if handed else self.prior,
+            "rollout": "policy" if handed and planned and self.rollout == self.prior else self.rollout,
             "guided_tree": self.guided_tree,
             "seed": 0 if self.seed is None else self.seed,
             **self.search_kwargs,
