@@ -51,7 +51,8 @@ class Probe(Planner):
         rows = np.repeat(np.arange(roots), width * n)
         offsets = np.repeat(np.nan_to_num(res.plans).reshape(roots * width, length), n, axis=0)
         uniforms = np.broadcast_to(self.rng.random((roots, 1, n, levels)), (roots, width, n, levels)).reshape(-1, levels)
-        branch = task.branch(rows, self.rng)
+        warmup = None if self.search.warmup is None else self.search.warmup[rows]  # as the search's branches hold
+        branch = task.branch(rows, self.rng, warmup=warmup)
         cost = np.zeros(len(rows))
         for level in range(levels):
             if branch.done:
