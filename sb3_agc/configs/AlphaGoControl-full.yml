@@ -1,7 +1,8 @@
 # rl-zoo3 format. `agc-zoo train AlphaGoControl -c AlphaGoControl-full`: the long run whose model the zoo table
 # reports (zoo_results/models/AlphaGoControl/full/). It is the quickstart (configs/AlphaGoControl.yml) run four times
 # as long: the same collector and student, so its first 4,800 states are the quickstart's. 19,200 searched states are
-# 7,407,440 model rows, 5,580 s of one core here beside other runs; 55.11 on ../shared/data/eval, 0.650 of the PID.
+# 7,407,440 model rows, 4,883 s of one core here beside other runs (about 14,000 searched states per hour); 45.81 on
+# ../shared/data/eval, 0.540 of the PID (its checkpoints score 45.3-46.4 from 6,400 states on).
 # bench/checkpoint_curve.py scores its checkpoints exactly for the learning curve.
 # Resumable: run it with --save-freq 1600 and continue with -i on the newest checkpoint (its replay buffer is saved
 # beside it).

@@ -6,11 +6,12 @@ eval_segs: 100
 max_model_rows: null
 model_rows: 7407440
 n_timesteps: 19200
-params: []
+params:
+- warmup_steers:True
 save_freq: 1600
 seed: 0
 stopped_at_budget: false
 synthetic: 0
 total_timesteps: 19200
 trained_agent: null
-wall_s: 5579.758003391
+wall_s: 4883.424048572

@@ -41,5 +41,6 @@ search_kwargs:
   wave: 8
 temperature: 0.3
 vf_coef: 0.5
+warmup_steers: true
 widening_alpha: 1.0
 widening_k: 1
