@@ -89,6 +89,11 @@ def test_observations_can_show_the_estimates_in_place_of_the_hidden_warm_up_stee
 def test_a_learner_and_its_env_must_agree_on_the_observation(model):
     env = TinyPhysicsVecEnv(2, model=model, warmup_steers=True)
     np.testing.assert_array_equal(env.reset()[:, 201:251], warmup_estimates(env.task.sim).astype(np.float32))
-    learner = AlphaGoControl("ResidualPolicy", TinyPhysicsVecEnv(2, model=model), warmup_steers=True, n_workers=2)
-    with pytest.raises(AGCError, match="warmup_steers"):
+    assert AlphaGoControl("ResidualPolicy", env, n_workers=2).warmup_steers  # by default it follows its env
+    assert not AlphaGoControl("ResidualPolicy", TinyPhysicsVecEnv(2, model=model), n_workers=2).warmup_steers
+    with pytest.raises(ValueError, match="warmup_steers"):
+        AlphaGoControl("ResidualPolicy", TinyPhysicsVecEnv(2, model=model), warmup_steers=True, n_workers=2)
+    learner = AlphaGoControl("ResidualPolicy", env, n_workers=2)
+    learner.set_env(TinyPhysicsVecEnv(2, model=model))
+    with pytest.raises(AGCError, match="warmup_steers"):  # an env swapped in later is checked when it learns
         learner.learn(2)

@@ -25,7 +25,6 @@ TINY = {
         "mcts_simulations:2",
         "bc_steps:2",
         "eval_freq:16",
-        "warmup_steers:True",
         "search_kwargs:dict(samples=2, horizon=1)",
     ],
     "PPO": ["n_envs:2", "n_steps:8", "batch_size:16", "n_epochs:1", "eval_freq:16"],
@@ -147,6 +146,8 @@ def test_challenge_export_gives_the_same_costs(trained, tmp_path):
     imports = {line.split()[1] for line in source.splitlines() if line.startswith(("import ", "from "))}
     assert imports == {"numpy", "pathlib", "onnxruntime", "."}  # numpy and onnxruntime only, besides the stdlib
     assert (folder / "alphagocontrol.onnx").is_file()
+    # the shipped config's env_kwargs show the learner estimated warm-up steers; the controller estimates them too
+    assert (folder / "alphagocontrol_warmup.npz").is_file()
 
     costs = {}
     for spec in (str(agc), str(folder / "alphagocontrol.py")):

@@ -11,6 +11,7 @@ TinyPhysics-v0:
   policy: ResidualPolicy
   policy_kwargs: "dict(net_arch=dict(pi=[], vf=[256, 256]), activation_fn=nn.ReLU, log_std_init=-2)"
   n_envs: 1
+  env_kwargs: {warmup_steers: true}
   eval_freq: 4800
   n_workers: 16
   episode_steps: 100
@@ -30,7 +31,6 @@ TinyPhysics-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   l2_coef: 0.0001
-  warmup_steers: true
   actor_solve: true
   ridge: 1.0
   bc_steps: 0

@@ -8,16 +8,17 @@
 # solved for them in closed form (actor_solve, ridge 1 on standardised features); the critic keeps its MLP. The
 # search's action is nearly linear in the observation (a ridge fit of its residual over the PID explains 99.7% of its
 # variance on 4,800 searched states); MLP actors and the Adam-only linear actor kept less of it
-# (zoo_results/distillation.md). The observation shows estimated warm-up steers (warmup_steers), the estimates that
-# the search's branches hold in the model's context: without them the student lost most of its teacher's lead in the
-# first 20 control steps. Scored with the policy alone on ../shared/data/eval: 47.13, 0.555 of the PID's 84.85
-# (without warmup_steers 56.79, 0.669).
+# (zoo_results/distillation.md). The observation shows estimated warm-up steers (env_kwargs: the env's warmup_steers
+# option, which the learner follows), the estimates that the search's branches hold in the model's context: without
+# them the student lost most of its teacher's lead in the first 20 control steps. Scored with the policy alone on
+# ../shared/data/eval: 47.13, 0.555 of the PID's 84.85 (without warmup_steers 56.79, 0.669).
 # configs/AlphaGoControl-paper.yml holds Table 3's full budget.
 TinyPhysics-v0:
   n_timesteps: 4800
   policy: ResidualPolicy
   policy_kwargs: "dict(net_arch=dict(pi=[], vf=[256, 256]), activation_fn=nn.ReLU, log_std_init=-2)"
   n_envs: 1
+  env_kwargs: {warmup_steers: true}
   eval_freq: 1600
   n_workers: 16
   episode_steps: 100
@@ -37,7 +38,6 @@ TinyPhysics-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   l2_coef: 0.0001
-  warmup_steers: true
   actor_solve: true
   ridge: 1.0
   bc_steps: 0

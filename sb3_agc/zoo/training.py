@@ -57,8 +57,10 @@ RUN_TYPES: dict[str, Any] = {
     "noise_std": float,
     "bc_epochs": int,
     "bc_segments": int,
+    "env_kwargs": dict,
 }
 RUN_KEYS = tuple(RUN_TYPES)
+ENV_OPTIONS = ("warmup_steers",)  # the env_kwargs (rl-zoo3's key) that TinyPhysicsVecEnv takes
 COUNTS = ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "bc_segments")
 
 
@@ -128,6 +130,9 @@ def build_kwargs(algo: str, hyperparams: dict[str, Any]) -> dict[str, Any]:
             raise AGCError(f"bad hyperparameter: {key} must be a finite count of at least 1, not {value!r}")
         if key in ("bc_epochs", "noise_std") and not 0 <= value < math.inf:
             raise AGCError(f"bad hyperparameter: {key} must be finite and at least 0, not {value!r}")
+    unknown = set(run.get("env_kwargs", {})) - set(ENV_OPTIONS)
+    if unknown:
+        raise AGCError(f"bad hyperparameter: env_kwargs takes {', '.join(ENV_OPTIONS)}, not {', '.join(sorted(unknown))}")
     return kwargs
 
 
@@ -273,7 +278,7 @@ class Run:
 
     def _build(self) -> BaseAlgorithm:
         n_envs = int(self.hyperparams.get("n_envs", 1))
-        shows = {"warmup_steers": bool(self.kwargs.get("warmup_steers", False))}  # the learner's observation option
+        shows = dict(self.hyperparams.get("env_kwargs") or {})  # the observation's options, as rl-zoo3 passes them
         env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments, **shows)
         env = VecMonitor(env, str(self.folder / "0.monitor.csv"))
         if self.normalization is not None:

@@ -52,8 +52,9 @@ class AlphaGoControl(BaseAlgorithm):
     ``feature_noise`` over the run. With ``warmup_steers`` the policy's observations show estimated warm-up steers
     where they show 0 otherwise (:func:`~sb3_agc.envs.task.warmup_estimates`, read off what the first control step
     shows): the search's branches hold such estimates in the model's context (its ``warmup_steers`` setting), and
-    its first actions follow them. The setting is saved with the model, and every controller that plays it (``agc-zoo
-    eval`` and ``export``) builds the same observations; an env given to the learner must have the same setting.
+    its first actions follow them. By default the learner takes the setting of the env it is given (the env option
+    of that name, rl-zoo3's ``env_kwargs``); it is saved with the model, and every controller that plays it
+    (``agc-zoo eval`` and ``export``) builds the same observations.
 
     With ``actor_solve``, each iteration's gradient steps are followed by a closed-form solve of the actor's last
     linear layer and log std on the whole buffer (:func:`~sb3_agc.algos.alphago_control.policies.solve_head`): the
@@ -96,7 +97,8 @@ class AlphaGoControl(BaseAlgorithm):
     :param policy_play: the share of each iteration's segments (from the second iteration) that play the policy
         while the search labels their states (DAgger); 0: the search plays every segment
     :param feature_noise: the std of the noise on the past lateral accelerations in training (m/s^2), at the start
-    :param warmup_steers: the observations' warm-up steer slots hold estimates instead of 0
+    :param warmup_steers: the observations' warm-up steer slots hold estimates instead of 0 (None: as the env's do,
+        or not without an env; a setting that differs from the env's is refused)
     :param actor_solve: solve the actor's last layer in closed form after each iteration's gradient steps
     :param ridge: with ``actor_solve``, the ridge penalty on the layer's standardised inputs (summed squared errors' units)
     :param search_kwargs: further search settings
@@ -143,7 +145,7 @@ class AlphaGoControl(BaseAlgorithm):
         bc_steps: int = 0,
         policy_play: float = 0.0,
         feature_noise: float = 0.0,
-        warmup_steers: bool = False,
+        warmup_steers: bool | None = None,
         actor_solve: bool = False,
         ridge: float = 1.0,
         search_kwargs: dict[str, Any] | None = None,
@@ -203,7 +205,10 @@ class AlphaGoControl(BaseAlgorithm):
         self.bc_steps = bc_steps
         self.policy_play = policy_play
         self.feature_noise = feature_noise
-        self.warmup_steers = warmup_steers
+        shown = self._env_shows_warmup_steers()
+        if warmup_steers is not None and shown is not None and warmup_steers != shown:
+            raise ValueError(f"warmup_steers={warmup_steers} but the env's observations have warmup_steers={shown}")
+        self.warmup_steers = bool(shown if warmup_steers is None else warmup_steers)
         self.actor_solve = actor_solve
         self.ridge = ridge
         self.search_kwargs = dict(search_kwargs or {})
@@ -214,6 +219,13 @@ class AlphaGoControl(BaseAlgorithm):
         self.search_config()  # check the settings now, not at the first learn()
         if _init_setup_model:
             self._setup_model()
+
+    def _env_shows_warmup_steers(self) -> bool | None:
+        """The env's ``warmup_steers`` observation option, or None without a TinyPhysics env."""
+        try:
+            return None if self.env is None else bool(self.env.get_attr("warmup_steers")[0])
+        except AttributeError:
+            return None
 
     def search_config(self) -> SearchConfig:
         """The search settings implied by the hyperparameters (and the prior handed over so far)."""
