@@ -266,3 +266,13 @@ def test_planner_export_searches_inside_update_and_scores_as_the_batched_planner
     assert again.exit_code != 0 and "already exists" in str(again.exception)
     onnx = runner.invoke(app, ["export", "guided-mcts", "--out", str(tmp_path / "x.onnx")])
     assert onnx.exit_code != 0 and "--format challenge" in str(onnx.exception)
+
+
+def test_env_kwargs_are_the_envs_options_and_only_a_learner_that_saves_them_takes_the_warm_up_steers():
+    from sb3_agc.zoo.training import build_kwargs
+
+    assert "env_kwargs" not in build_kwargs("AlphaGoControl", {"env_kwargs": {"warmup_steers": True}})
+    with pytest.raises(AGCError, match="env_kwargs takes warmup_steers, not segment"):
+        build_kwargs("AlphaGoControl", {"env_kwargs": {"segment": "00000.csv"}})
+    with pytest.raises(AGCError, match="PPO does not save"):  # its .zip could not tell eval which observation it saw
+        build_kwargs("PPO", {"env_kwargs": {"warmup_steers": True}})

@@ -37,7 +37,7 @@ from sb3_agc.zoo.baselines import (
 )
 from sb3_agc.zoo.checkpoints import Checkpoints, restore
 from sb3_agc.zoo.evaluation import load_saved, training_record
-from sb3_agc.zoo.registry import canonical, check_hyperparameters, get_algo
+from sb3_agc.zoo.registry import canonical, check_hyperparameters, get_algo, hyperparameters
 
 # The configs shipped in the package (the checkout's top-level configs/ links to them).
 CONFIGS = importlib.resources.files("sb3_agc") / "configs"
@@ -130,9 +130,12 @@ def build_kwargs(algo: str, hyperparams: dict[str, Any]) -> dict[str, Any]:
             raise AGCError(f"bad hyperparameter: {key} must be a finite count of at least 1, not {value!r}")
         if key in ("bc_epochs", "noise_std") and not 0 <= value < math.inf:
             raise AGCError(f"bad hyperparameter: {key} must be finite and at least 0, not {value!r}")
-    unknown = set(run.get("env_kwargs", {})) - set(ENV_OPTIONS)
+    env_kwargs = run.get("env_kwargs", {})
+    unknown = set(env_kwargs) - set(ENV_OPTIONS)
     if unknown:
         raise AGCError(f"bad hyperparameter: env_kwargs takes {', '.join(ENV_OPTIONS)}, not {', '.join(sorted(unknown))}")
+    if env_kwargs.get("warmup_steers") and "warmup_steers" not in hyperparameters(algo):  # eval must know the observation
+        raise AGCError(f"bad hyperparameter: {canonical(algo)} does not save env_kwargs' warmup_steers with its model")
     return kwargs
 
 
@@ -278,8 +281,8 @@ class Run:
 
     def _build(self) -> BaseAlgorithm:
         n_envs = int(self.hyperparams.get("n_envs", 1))
-        shows = dict(self.hyperparams.get("env_kwargs") or {})  # the observation's options, as rl-zoo3 passes them
-        env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments, **shows)
+        env_kwargs = dict(self.hyperparams.get("env_kwargs") or {})  # the observation's options, as rl-zoo3's
+        env = TinyPhysicsVecEnv(n_envs, model=self.physics, seed=self.seed, segments=self.train_segments, **env_kwargs)
         env = VecMonitor(env, str(self.folder / "0.monitor.csv"))
         if self.normalization is not None:
             env = normalized(env, self.normalization)
@@ -297,7 +300,7 @@ class Run:
         # The evaluation env has its own model instance, so ``physics.rows`` counts training rows only.
         eval_physics = PhysicsModel(self.physics.path)
         n_eval = min(len(self.eval_segments), 16)
-        eval_env = TinyPhysicsVecEnv(n_eval, model=eval_physics, seed=self.seed + 1, segments=self.eval_segments, **shows)
+        eval_env = TinyPhysicsVecEnv(n_eval, model=eval_physics, seed=self.seed + 1, segments=self.eval_segments, **env_kwargs)
         eval_env = VecMonitor(eval_env)
         if self.normalization is not None:
             eval_env = normalized(eval_env, self.normalization, evaluation=True)
