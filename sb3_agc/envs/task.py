@@ -11,7 +11,7 @@ from sb3_agc.sim.batch import BatchSim
 from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX, FUTURE_PLAN_STEPS
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import Segment, SegmentBatch
-from sb3_agc.sim.warmup import SteerEstimator
+from sb3_agc.sim.warmup import shipped
 
 EPISODE_STEPS = COST_END_IDX - CONTROL_START_IDX
 WARMUP_SHOWN = np.arange(CONTROL_START_IDX - HISTORY, CONTROL_START_IDX)  # the warm-up steps an observation's history holds
@@ -20,7 +20,7 @@ WARMUP_SHOWN = np.arange(CONTROL_START_IDX - HISTORY, CONTROL_START_IDX)  # the 
 def warmup_estimates(sim: BatchSim) -> np.ndarray:
     """The estimated warm-up steers of steps ``WARMUP_SHOWN`` for each row of ``sim`` (:mod:`sb3_agc.sim.warmup`:
     read off the shown lateral accelerations and states, never a steer), ``[rows, HISTORY]``."""
-    return SteerEstimator.load()(sim.data, sim.seg, WARMUP_SHOWN)
+    return shipped()(sim.data, sim.seg, WARMUP_SHOWN)
 
 
 class ControlTask:

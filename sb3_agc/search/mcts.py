@@ -17,7 +17,7 @@ from sb3_agc.search.tree import Trees
 from sb3_agc.sim.batch import BatchSim, step_weights
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
 from sb3_agc.sim.twin import twin_of
-from sb3_agc.sim.warmup import SteerEstimator
+from sb3_agc.sim.warmup import shipped
 
 PolicyFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> mean actions [rows]
 ValueFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> values [rows], in return units
@@ -119,7 +119,7 @@ class GuidedMCTS:
         self.previous: np.ndarray | None = None  # per root, the last played plan shifted by a step (warm_start)
         self.plans = np.zeros((0, 0, 1))  # per root and node, the offsets from the prior that the node plays
         self.residuals = np.zeros((0, 0, 0))  # per root and node, a root child's residuals (``gauss_newton``)
-        self.estimator = SteerEstimator.load() if config.warmup_steers else None
+        self.estimator = shipped() if config.warmup_steers else None
         self.warmup: np.ndarray | None = None  # per root, the warm-up steers its branches hold (``warmup_steers``)
 
     def _draw(self, method: str, shape: tuple[int, ...], *args) -> np.ndarray:

@@ -14,6 +14,7 @@ shows, and never a steer. The shipped coefficients (``warmup_steer.npz``) were f
 ``../shared/data/train`` (00100-00399).
 """
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,6 +78,12 @@ class SteerEstimator:
                 return cls(f["centre"], f["scale"], f["weights"], float(f["bias"]))
         except (OSError, KeyError, ValueError):
             raise AGCError(f"{path}: not a warm-up steer estimator") from None
+
+
+@functools.cache
+def shipped() -> SteerEstimator:
+    """The shipped estimator (``warmup_steer.npz``), read once per process: envs and searches ask for it per episode."""
+    return SteerEstimator.load()
 
 
 def fit(segments: list[Segment], ridge: float = 1.0) -> SteerEstimator:
