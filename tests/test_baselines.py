@@ -129,6 +129,8 @@ def test_the_row_budget_stops_training(tmp_path, folders, algo):
         (["-params", "normalize:maybe"], "normalize"),
         (["-c", "PPO-residual", "-params", "normalize:True"], "ResidualPolicy reads the PID off raw observations"),
         (["-params", "bc_epochs:-1"], "bc_epochs must be finite and at least 0"),
+        (["-params", "actor_warmup:-1"], "actor_warmup must be finite and at least 0"),
+        (["-params", "actor_warmup:100"], "actor_warmup: for SAC and TD3 only"),
         (["-params", "noise_type:normal", "noise_std:0.1"], "bad hyperparameter"),
         (["-params", "noise_type:pink", "noise_std:0.1"], "noise_type must be one of"),
     ],
@@ -150,6 +152,25 @@ def test_bad_flags_give_one_line_errors(tmp_path, folders, options, message):
 def test_the_baselines_keys_are_refused_for_a_search_learner(tmp_path):
     result = runner.invoke(app, ["train", "agc", "-f", str(tmp_path), "-params", "normalize:True"])
     assert isinstance(result.exception, AGCError) and "for PPO, SAC and TD3 only" in str(result.exception)
+
+
+@pytest.mark.parametrize("algo", ["SAC", "TD3"])
+def test_actor_warmup_holds_the_head_started_actor_while_the_critic_learns(tmp_path, folders, model, algo):
+    train_dir, eval_dir = folders
+    options = ("-c", f"{algo}-residual", "--data", str(train_dir), "--eval-data", str(eval_dir))
+    obs, expert = pid_rollouts(model, [read_segment(sorted(eval_dir.glob("*.csv"))[0])])
+    moved = {}
+    for warmup in (0, 1000, 16):  # never held, held for the whole run (32 steps), held for its first 16
+        result = train(tmp_path / str(warmup), algo, *options, params=("learning_starts:0", f"actor_warmup:{warmup}"))
+        assert result.exit_code == 0, result.output
+        run = tmp_path / str(warmup) / "logs" / algo.lower() / "TinyPhysics-v0_1"
+        learner = get_algo(algo).load(run / "TinyPhysics-v0.zip", device="cpu")
+        env, kwargs = TinyPhysicsVecEnv(2, model=model), learner.policy_kwargs
+        fresh = get_algo(algo)(policy_class(algo, "ResidualPolicy"), env, seed=0, policy_kwargs=kwargs)
+        critics = [dict(m.critic.named_parameters()) for m in (learner, fresh)]
+        assert any(not np.allclose(critics[0][k].detach(), critics[1][k].detach()) for k in critics[0])  # the critic learnt
+        moved[warmup] = np.abs(learner.predict(obs, deterministic=True)[0][:, 0] - np.clip(expert, -2, 2)).max()
+    assert moved[1000] < 1e-5 < moved[16] and moved[0] > 1e-5  # held: still the PID; released: it moves
 
 
 def test_bc_epochs_clones_the_pid_before_rl_and_records_its_loss(tmp_path, folders):

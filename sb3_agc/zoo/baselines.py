@@ -8,6 +8,10 @@
 - ``policy: ResidualPolicy``: the PID plus a zero-initialised residual (:mod:`sb3_agc.algos.residual`).
 - ``bc_epochs`` and ``bc_segments``: before RL, clone the PID for ``bc_epochs`` passes over its own episodes on
   ``bc_segments`` training segments (:mod:`sb3_agc.algos.cloning`); 0 epochs (the default) skips it.
+- ``actor_warmup`` (SAC and TD3): for the first ``actor_warmup`` env steps only the critic learns, from the
+  transitions of the actor as it starts (with a head start, the PID with its exploration noise); then the actor
+  follows the critic. Without it a head-started actor follows an untrained critic's gradient from the first update,
+  and Adam moves it by about the learning rate per update whatever that gradient's size. 0 (the default) holds nothing.
 """
 
 import pickle
@@ -15,7 +19,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
@@ -27,7 +33,8 @@ from sb3_agc.files import atomic_write
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.zoo.registry import get_algo
 
-BASELINE_KEYS = ("normalize", "noise_type", "noise_std", "bc_epochs", "bc_segments")
+BASELINE_KEYS = ("normalize", "noise_type", "noise_std", "bc_epochs", "bc_segments", "actor_warmup")
+CRITIC_FIRST = (SAC, TD3)  # the learners that take actor_warmup: an actor and a critic with optimizers of their own
 NORMALIZATION = "vecnormalize.pkl"  # rl-zoo3's name, in the run's TinyPhysics-v0/ folder
 NOISES = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
 RESIDUAL = "ResidualPolicy"
@@ -44,6 +51,35 @@ def check_baseline_keys(algo: str, hyperparams: dict[str, Any]) -> None:
     given = [key for key in BASELINE_KEYS if key in hyperparams]
     if given and get_algo(algo) not in RESIDUAL_POLICIES:
         raise AGCError(f"{', '.join(given)}: for PPO, SAC and TD3 only (a search learner clones the PID with bc_steps)")
+
+
+def check_actor_warmup(algo: str, steps: int) -> None:
+    """Refuse ``actor_warmup`` for a learner without a critic of its own to warm up first."""
+    if steps and not issubclass(get_algo(algo), CRITIC_FIRST):
+        raise AGCError("actor_warmup: for SAC and TD3 only (their critic learns while the actor is held)")
+
+
+class HoldActor(BaseCallback):
+    """Holds the actor's weights for the first ``steps`` env steps, counted from the run's start (a continued run's
+    included), while the critic learns: the actor's parameters take no gradient, so its optimizer skips them.
+
+    :param steps: env steps during which the actor is held
+    """
+
+    def __init__(self, steps: int):
+        super().__init__()
+        self.steps = steps
+
+    def _hold(self, held: bool) -> None:
+        self.model.actor.requires_grad_(not held)
+
+    def _on_training_start(self) -> None:
+        self._hold(self.num_timesteps < self.steps)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.steps:
+            self._hold(False)
+        return True
 
 
 def normalize_kwargs(value: Any, gamma: float | None = None) -> dict[str, Any] | None:

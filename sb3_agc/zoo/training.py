@@ -25,7 +25,9 @@ from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import Segment, list_segments, read_segment
 from sb3_agc.sim.synthetic import synthetic_segments
 from sb3_agc.zoo.baselines import (
+    HoldActor,
     action_noise,
+    check_actor_warmup,
     check_baseline_keys,
     check_residual,
     head_start,
@@ -44,7 +46,7 @@ CONFIGS = importlib.resources.files("sb3_agc") / "configs"
 # Keys of a config entry that describe the run rather than the algorithm, with their types: rl-zoo3's (whose configs
 # write n_timesteps as !!float 1e6), then agc-zoo's evaluation keys, which rl-zoo3 takes as its --eval-freq and
 # --eval-episodes flags instead, then the baselines' wrappers and head start (sb3_agc.zoo.baselines). COUNTS are
-# counts of at least 1; bc_epochs and noise_std are at least 0.
+# counts of at least 1; bc_epochs, actor_warmup and noise_std are at least 0.
 EVAL_KEYS = ("eval_freq", "eval_episodes")
 RUN_TYPES: dict[str, Any] = {
     "n_timesteps": float,
@@ -57,6 +59,7 @@ RUN_TYPES: dict[str, Any] = {
     "noise_std": float,
     "bc_epochs": int,
     "bc_segments": int,
+    "actor_warmup": int,
     "env_kwargs": dict,
 }
 RUN_KEYS = tuple(RUN_TYPES)
@@ -128,7 +131,7 @@ def build_kwargs(algo: str, hyperparams: dict[str, Any]) -> dict[str, Any]:
     for key, value in run.items():
         if key in COUNTS and not 1 <= value < math.inf:
             raise AGCError(f"bad hyperparameter: {key} must be a finite count of at least 1, not {value!r}")
-        if key in ("bc_epochs", "noise_std") and not 0 <= value < math.inf:
+        if key in ("bc_epochs", "actor_warmup", "noise_std") and not 0 <= value < math.inf:
             raise AGCError(f"bad hyperparameter: {key} must be finite and at least 0, not {value!r}")
     env_kwargs = run.get("env_kwargs", {})
     unknown = set(env_kwargs) - set(ENV_OPTIONS)
@@ -267,6 +270,7 @@ class Run:
         are checked first, then the run folder is created, and removed again if the algorithm rejects them."""
         self.kwargs = build_kwargs(self.algo, self.hyperparams)
         check_baseline_keys(self.algo, self.hyperparams)
+        check_actor_warmup(self.algo, int(self.hyperparams.get("actor_warmup", 0)))
         self.normalization = normalize_kwargs(self.hyperparams.get("normalize"), self.kwargs.get("gamma"))
         check_residual(self.hyperparams.get("policy", "MlpPolicy"), self.normalization)
         noise = action_noise(self.hyperparams.get("noise_type"), self.hyperparams.get("noise_std"), 1)
@@ -321,6 +325,8 @@ class Run:
         )
         if self.save_freq is not None:
             self.callbacks.append(Checkpoints(self.save_freq, self.folder, self.budget, self._record_checkpoint))
+        if self.hyperparams.get("actor_warmup"):
+            self.callbacks.append(HoldActor(int(self.hyperparams["actor_warmup"])))
         if self.max_model_rows is not None:
             self.callbacks.append(RowBudget(self.physics, self.max_model_rows, self.rows_before))
         self.started = time.perf_counter()
