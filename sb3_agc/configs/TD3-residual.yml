@@ -2,21 +2,26 @@
 # scaled action) plus a zero-initialised residual), so the untrained policy plays the PID; exploration is Gaussian
 # action noise of 0.05 in the scaled action (0.1 in steer), rl-zoo3's noise_type/noise_std; rewards are normalised
 # (VecNormalize), observations not, since the residual reads the PID off them. learning_starts is 0: the buffer fills
-# with the noisy PID's actions rather than uniform random ones. The rest is configs/TD3.yml, untuned.
-# Budget: about 1.2 model rows per env step, so 100,000 steps are about 120,000 rows (see --max-model-rows).
+# with the noisy PID's actions rather than uniform random ones. actor_warmup holds the actor (the PID) for the first
+# 200,000 env steps while the critic learns from its transitions: without it the actor followed an untrained critic
+# and left the PID at once. One gradient step per 16 env steps, which this machine affords at the quickstart's budget
+# (1.85 M rows in about an hour). The rest is configs/TD3.yml, untuned.
+# Budget: about 1.2 model rows per env step, so the 1.54 M steps here are about the quickstart AlphaGoControl's
+# 1.85 M rows (--max-model-rows 1851920 gives exactly those).
 TinyPhysics-v0:
-  n_timesteps: 100000
+  n_timesteps: 1540000
   policy: ResidualPolicy
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU)"
   normalize: "dict(norm_obs=False, norm_reward=True)"
   noise_type: normal
   noise_std: 0.05
   n_envs: 16
-  eval_freq: 20000
+  eval_freq: 100000
   learning_rate: 0.0003
   buffer_size: 100000
   learning_starts: 0
   batch_size: 256
   gamma: 0.99
   train_freq: 1
-  gradient_steps: 4
+  gradient_steps: 1
+  actor_warmup: 200000
