@@ -1,6 +1,7 @@
 """agc-zoo report: one self-contained HTML page whose images render in headless Chromium."""
 
 import base64
+import json
 import re
 import shutil
 import subprocess
@@ -45,3 +46,21 @@ def test_report_images_render_in_chromium(report, tmp_path):
     command = ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", probed.as_uri()]
     dom = subprocess.run(command, capture_output=True, text=True, timeout=120).stdout
     assert 'data-rendered="3"' in dom
+
+
+def test_report_reuses_an_eval_json_and_refuses_one_on_other_segments(tmp_path):
+    saved = tmp_path / "pid.json"
+    result = runner.invoke(app, ["eval", "pid", "--num-segs", "3", "--json", str(saved)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "report.html"
+    args = ["report", str(saved), "zero", "--num-segs", "3", "--samples", "1", "--out", str(out)]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    page = out.read_text()
+    assert re.findall(r"<tr><td>(\w+)</td><td>3</td><td>([\d.]+) ±", page)[0] == (
+        "pid",
+        f"{sum(r['lataccel_cost'] for r in json.loads(saved.read_text())['segments']) / 3:.3f}",
+    )
+    assert len(IMAGE.findall(page)) == 1 + 1  # the histograms, and the live entry's trajectory on one segment
+    result = runner.invoke(app, ["report", str(saved), "--num-segs", "4", "--out", str(tmp_path / "r.html")])
+    assert result.exit_code != 0 and "has no results for 1 of the segments" in str(result.exception)

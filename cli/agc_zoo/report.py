@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from agc_zoo.compare import label_of
+from agc_zoo.compare import label_of, saved_results
 from agc_zoo.evaluate import DataOption, ModelOption
 from agc_zoo.output import check_writable, console, progress_bar
 from sb3_agc.errors import AGCError
@@ -18,10 +18,14 @@ from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory
 from sb3_agc.zoo.plots import trace_of
 from sb3_agc.zoo.report import write_report
+from sb3_agc.zoo.results import data_identity
 
 
 def report_command(
-    entries: Annotated[list[str], typer.Argument(help="Controllers, search presets and trained .zip models.")],
+    entries: Annotated[
+        list[str],
+        typer.Argument(help="Controllers, search presets, trained .zip models, and agc-zoo eval --json files (reused)."),
+    ],
     data: DataOption = None,
     model: ModelOption = None,
     num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Use the first N segments.")] = None,
@@ -29,20 +33,27 @@ def report_command(
     out: Annotated[Path, typer.Option(help="HTML file to write.")] = Path("report.html"),
     batch_size: Annotated[int, typer.Option(min=1, help="Segments simulated at once.")] = 256,
 ) -> None:
-    """Evaluate every entry on the same segments and write a self-contained HTML report."""
+    """Evaluate every entry on the same segments and write a self-contained HTML report (an eval --json file's
+    costs are reused; it has no trajectories to show)."""
     check_writable(out)
-    labels = [label_of(e) for e in entries]
+    segments = resolve_segments(data, num_segs)
+    json_entries = [e for e in entries if e.endswith(".json")]
+    identity = data_identity(segments) if json_entries else {}
+    saved = {e: saved_results(e, segments, identity) for e in json_entries}
+    labels = [saved[e][0] if e in saved else label_of(e) for e in entries]
     if len(set(labels)) < len(labels):
         raise AGCError(f"two entries would share a label ({', '.join(labels)}); compare distinct controllers")
-    factories = [make_factory(e) for e in entries]  # bad entries fail before any simulation
+    factories = [None if e in saved else make_factory(e) for e in entries]  # bad entries fail before any simulation
     physics = PhysicsModel(resolve_model(model))
-    segments = resolve_segments(data, num_segs)
     shown = {s.name for s in segments[:samples]}
 
     results: dict[str, list[dict]] = {}
     traces: dict[str, dict] = {s.name: {} for s in segments[:samples]}
     with progress_bar() as progress:
-        for label, factory in zip(labels, factories, strict=True):
+        for entry, label, factory in zip(entries, labels, factories, strict=True):
+            if factory is None:
+                results[label] = saved[entry][1]
+                continue
             task = progress.add_task(label, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
 
             def keep(batch, sim, label=label):
@@ -52,5 +63,6 @@ def report_command(
 
             on_step = lambda n, t=task: progress.advance(t, n)  # noqa: E731
             results[label] = evaluate(physics, segments, factory, batch_size, keep, on_step)
+    traces = {name: by_label for name, by_label in traces.items() if by_label}
     meta = f"{len(segments)} segments; command: agc-zoo {shlex.join(sys.argv[1:])}" if sys.argv[1:] else ""
     console.print(f"wrote {write_report(out, results, traces, meta or f'{len(segments)} segments')}")
