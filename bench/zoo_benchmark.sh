@@ -1,50 +1,66 @@
 #!/usr/bin/env bash
-# The committed zoo benchmark (zoo_results/): every learner trained with `agc-zoo train` on the same simulator budget
-# in model rows, on synthetic segments only, then evaluated with `agc-zoo compare` on the real segments of DATA,
-# none of which any learner trained on. The planner's row is evaluated once, into guided-mcts.json, which compare reuses.
+# The zoo table on the evaluation set (zoo_results/compare-eval.md/.csv and report.html): every learner trains with
+# `agc-zoo train` on the training segments only (--synthetic 0) and is scored by `agc-zoo compare` with its policy
+# alone on the evaluation segments, which no learner sees; the planners are evaluated once, into JSON that compare
+# and report reuse.
 #
-#   bash bench/zoo_benchmark.sh DATA [ROWS] [SEED]
+#   bash bench/zoo_benchmark.sh TRAIN EVAL [SEED]        # e.g. ../shared/data/train ../shared/data/eval 0
 #
-# ROWS (default 1505360, what AlphaGoControl's default config spends: 4800 searched steps at about 314 rows each) is
-# the budget: PPO and SAC get ROWS env steps (about one model row each); the ablations are AlphaGoControl's config
-# with one setting changed, so they spend the same rows; AlphaZeroControl gets A0C_STEPS env steps (default 51200,
-# measured at 1,628,880 rows). Steps that a run already finished are skipped, so the script can be rerun.
+# Budgets are in training model rows, the search's included: every baseline gets ROWS (default 1851920, what the
+# quickstart AlphaGoControl spent) through --max-model-rows, and with LADDER=1 a second row at ten times that
+# (models/<Algo>/residual-10x/). A row whose model is already in zoo_results/models/ is not trained again, and the
+# planner's JSON-lines file resumes, so the script can be rerun after an interruption; the table's rows say what each
+# cost. Runs two at a time fit this 2-core machine with AGC_THREADS=1.
 set -euo pipefail
-data=$(cd "$1" && pwd)
-rows=${2:-1505360}
+train_data=$(cd "$1" && pwd)
+eval_data=$(cd "$2" && pwd)
 seed=${3:-0}
+rows=${ROWS:-1851920}
 cd "$(dirname "$0")/.."
 logs=${ZOO_LOGS:-logs/zoo_benchmark}
 out=zoo_results
-held=$(find "$data" -maxdepth 1 -name '*.csv' | wc -l)
+models=$out/models
+common=(--seed "$seed" --data "$train_data" --synthetic 0 --eval-data "$eval_data")
 
-train() {  # name algo steps [params...]
-  local name=$1 algo=$2 steps=$3
-  shift 3
-  local dest=$out/models/$name
+train() {  # destination algo [options...]
+  local name=$1 algo=$2
+  shift 2
+  local dest=$models/$name
   if [ -f "$dest/TinyPhysics-v0.zip" ]; then return; fi
   local folder=$logs/$name
   rm -rf "$folder"
-  agc-zoo train "$algo" -n "$steps" --seed "$seed" --data "$data" --eval-segs "$held" --log-folder "$folder" "$@"
+  agc-zoo train "$algo" "${common[@]}" -f "$folder" "$@"
   local run
   run=$(ls -d "$folder"/*/TinyPhysics-v0_1)
   mkdir -p "$dest"
   cp -r "$run/TinyPhysics-v0.zip" "$run/TinyPhysics-v0" "$run/evaluations.npz" "$run/model_rows.npz" "$dest/"
 }
 
-train AlphaGoControl agc 4800
-train PPO ppo "$rows"
-train SAC sac "$rows" -params gradient_steps:1 train_freq:4
-train AlphaZeroControl a0c "${A0C_STEPS:-51200}"
-train AlphaGoControl/ablation-no-sampling agc 4800 -params prior:uniform
-train AlphaGoControl/ablation-no-rollouts agc 4800 -params rollout:random guided_tree:False
+train AlphaGoControl agc
+train AlphaGoControl/full agc -c AlphaGoControl-full --save-freq 1600
+zips=("$models/AlphaGoControl/TinyPhysics-v0.zip" "$models/AlphaGoControl/full/TinyPhysics-v0.zip")
+for algo in PPO SAC TD3; do
+  # -n is a ceiling: the row budget ends each run
+  train "$algo" "$algo" -n 100000000 --max-model-rows "$rows"
+  train "$algo/residual" "$algo" -c "$algo-residual" -n 100000000 --max-model-rows "$rows"
+  zips+=("$models/$algo/TinyPhysics-v0.zip" "$models/$algo/residual/TinyPhysics-v0.zip")
+  if [ "${LADDER:-0}" = 1 ]; then
+    train "$algo/residual-10x" "$algo" -c "$algo-residual" -n 1000000000 --max-model-rows $((10 * rows))
+    zips+=("$models/$algo/residual-10x/TinyPhysics-v0.zip")
+  fi
+done
+for name in AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts; do
+  if [ -f "$models/$name/TinyPhysics-v0.zip" ]; then zips+=("$models/$name/TinyPhysics-v0.zip"); fi  # synthetic-trained
+done
 
-[ -f "$out/guided-mcts.json" ] || agc-zoo eval guided-mcts-v1 --data "$data" --json "$out/guided-mcts.json"
+planners=()
+for preset in ${PLANNERS:-guided-mcts}; do
+  json=$out/planning-eval/$preset.json
+  # the JSON is written once, when the last segment is done (a rerun of a finished file would record no budget)
+  [ -f "$json" ] || agc-zoo eval "$preset" --data "$eval_data" --batch-size 10 \
+    --jsonl "$out/planning-eval/$preset.jsonl" --resume --json "$json"
+  planners+=("$json")
+done
 
-models=(AlphaGoControl AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts PPO SAC)
-zips=()
-for m in "${models[@]}"; do zips+=("$out/models/$m/TinyPhysics-v0.zip"); done
-agc-zoo compare pid "$out/guided-mcts.json" "${zips[@]}" --data "$data" --out "$out/compare"
-agc-zoo plot curves "${zips[@]/%TinyPhysics-v0.zip/}" --out "$out/curves.png"
-agc-zoo plot trajectories pid guided-mcts "$out/models/AlphaGoControl/TinyPhysics-v0.zip" "$out/models/PPO/TinyPhysics-v0.zip" \
-  --data "$data" --segment 00000.csv --out "$out/trajectories.png"
+agc-zoo compare pid zero "${planners[@]}" "${zips[@]}" --data "$eval_data" --out "$out/compare-eval"
+agc-zoo report pid zero "${planners[@]}" "${zips[@]}" --data "$eval_data" --out "$out/report.html"

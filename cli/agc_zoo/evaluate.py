@@ -113,13 +113,14 @@ def eval_command(
         mean = {k: float(np.mean([r[k] for r in results])) for k in COSTS}
         # the budget beside the figure: model rows per control step and segment (1.2 for a plain controller, whose 480
         # simulated steps include the warm-up); counted over this run's segments, so a resumed run shows its new part's
-        rows_per_step = counts["model_rows"] / max(1, len(todo) * (COST_END_IDX - CONTROL_START_IDX))
+        # (None when every segment was resumed: the file keeps costs, not rows)
+        rows_per_step = counts["model_rows"] / (len(todo) * (COST_END_IDX - CONTROL_START_IDX)) if todo else None
         stats = {"wall_s": wall, **counts, "rows_per_step": rows_per_step}
         stats["resumed_segments"] = len(segments) - len(todo)
         table = Table(title=f"{controller} on {len(results)} segments")
         for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "rows/step", "wall s"):
             table.add_column(column, justify="left" if column == "controller" else "right")
-        table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), f"{rows_per_step:.0f}", f"{wall:.2f}")
+        table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), "-" if rows_per_step is None else f"{rows_per_step:.0f}", f"{wall:.2f}")
         console.print(table)
         if json_out is not None:
             payload = {
