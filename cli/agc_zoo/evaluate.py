@@ -117,10 +117,11 @@ def eval_command(
         rows_per_step = counts["model_rows"] / (len(todo) * (COST_END_IDX - CONTROL_START_IDX)) if todo else None
         stats = {"wall_s": wall, **counts, "rows_per_step": rows_per_step}
         stats["resumed_segments"] = len(segments) - len(todo)
+        budget = "-" if rows_per_step is None else f"{rows_per_step:.0f}"
         table = Table(title=f"{controller} on {len(results)} segments")
         for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "rows/step", "wall s"):
             table.add_column(column, justify="left" if column == "controller" else "right")
-        table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), "-" if rows_per_step is None else f"{rows_per_step:.0f}", f"{wall:.2f}")
+        table.add_row(controller, str(len(results)), *(f"{mean[k]:.3f}" for k in COSTS), budget, f"{wall:.2f}")
         console.print(table)
         if json_out is not None:
             payload = {

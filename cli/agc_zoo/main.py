@@ -10,11 +10,13 @@ from agc_zoo.evaluate import eval_command
 from agc_zoo.export import export_command
 from agc_zoo.report import report_command
 from agc_zoo.train import train_command
+from agc_zoo.tune import tune_command
 from sb3_agc.errors import AGCError
 
 app = typer.Typer(help="Expert-guided tree search and SB3 baselines on the Controls Challenge.", no_args_is_help=True)
 app.command("eval")(eval_command)
 app.command("train", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(train_command)
+app.command("tune", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(tune_command)
 app.command("compare")(compare_command)
 app.command("export")(export_command)
 app.command("report")(report_command)
