@@ -16,7 +16,7 @@ from sb3_agc.sim.segments import read_segment
 from sb3_agc.zoo.evaluation import make_factory
 
 runner = CliRunner()
-TINY = ["n_envs:2", "n_steps:8", "batch_size:16", "eval_freq:10000"]
+TINY = ["n_envs:2", "n_steps:8", "batch_size:16", "eval_freq:10000", "policy_kwargs:dict(net_arch=[16])"]
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,9 @@ def read_trials(out) -> list[dict]:
 
 def test_a_study_scores_its_trials_on_held_back_training_segments_and_resumes(tmp_path, train_dir, model):
     out = tmp_path / "study"
-    result = tune(out, train_dir, 2)
+    result = tune(out, train_dir, 1)
+    assert result.exit_code == 0, result.output
+    result = tune(out, train_dir, 2)  # resumed: one more trial, not two
     assert result.exit_code == 0, result.output
     trials = read_trials(out)
     assert [t["trial"] for t in trials] == ["0", "1"] and all(t["state"] == "COMPLETE" for t in trials)
@@ -50,7 +52,7 @@ def test_a_study_scores_its_trials_on_held_back_training_segments_and_resumes(tm
         saved = out / "ppo" / f"TinyPhysics-v0_{t['trial']}" / "TinyPhysics-v0.zip"
         costs = [r["total_cost"] for r in evaluate(model, held_back, make_factory(str(saved)))]
         assert float(t["total_cost"]) == pytest.approx(np.mean(costs), rel=1e-9)  # scored as agc-zoo eval scores
-    assert trials[0]["learning_rate"] != trials[1]["learning_rate"]  # the sampler moved
+    assert trials[0]["learning_rate"] != trials[1]["learning_rate"]  # the resumed sampler did not repeat the first draw
 
     text = (out / "best.yml").read_text()
     entry = yaml.safe_load(text)["TinyPhysics-v0"]
@@ -58,17 +60,13 @@ def test_a_study_scores_its_trials_on_held_back_training_segments_and_resumes(tm
     assert entry["learning_rate"] == pytest.approx(float(best["learning_rate"])) and entry["n_steps"] == 8
     assert text.startswith("# Tuned by: ") and f"best: trial {best['trial']}," in text
 
-    result = tune(out, train_dir, 3)  # resumed: one more trial, not three
-    assert result.exit_code == 0, result.output
-    assert [t["trial"] for t in read_trials(out)] == ["0", "1", "2"]
-
 
 @pytest.mark.parametrize(
     "args, message",
     [
         (["tune", "AlphaGoControl"], "agc-zoo tune searches PPO, SAC, TD3, not AlphaGoControl"),
         (["tune", "PPO", "--out", "{file}"], "is a file, not a study's folder"),
-        (["tune", "PPO", "-params", "gamma:2"], "gamma"),
+        (["tune", "PPO", "-params", "n_envs:0"], "n_envs must be a finite count of at least 1"),
     ],
 )
 def test_bad_tune_arguments_give_one_line_errors(tmp_path, train_dir, args, message):

@@ -43,6 +43,16 @@ class RichProgress(BaseCallback):
         self.bar.stop()
 
 
+def params_of(ctx: typer.Context) -> list[str]:
+    """The ``key:value`` hyperparameters after ``-params`` (rl-zoo3's flag), the command's only extra arguments."""
+    extra = list(ctx.args)
+    if extra and extra[0] in ("-params", "--params", "--hyperparams"):
+        return extra[1:]
+    if extra:
+        raise AGCError(f"unexpected argument {extra[0]!r}: hyperparameters go after -params, as key:value")
+    return extra
+
+
 def train_command(
     ctx: typer.Context,
     algo: Annotated[str, typer.Argument(help="AlphaGoControl (agc), AlphaZeroControl (a0c), PPO, SAC or TD3.")],
@@ -75,11 +85,7 @@ def train_command(
     ] = None,
 ) -> None:
     """Train ALGO on TinyPhysics-v0 (extra hyperparameters: -params key:value ...)."""
-    extra = list(ctx.args)
-    if extra and extra[0] in ("-params", "--params", "--hyperparams"):
-        extra = extra[1:]
-    elif extra:
-        raise AGCError(f"unexpected argument {extra[0]!r}: hyperparameters go after -params, as key:value")
+    extra = params_of(ctx)
     name = canonical(algo)
     hyperparams = {**read_config(name, conf_file), **parse_params(extra)}
     if n_timesteps is not None:

@@ -9,6 +9,7 @@ import typer
 
 from agc_zoo.evaluate import DataOption, ModelOption
 from agc_zoo.output import console
+from agc_zoo.train import params_of
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
 from sb3_agc.zoo.registry import canonical
@@ -38,11 +39,7 @@ def tune_command(
 ) -> None:
     """Tune ALGO's config on --data's segments: each trial trains within --max-model-rows and is scored on the first
     --tune-segs segments, which it never trains on (fixed hyperparameters: -params key:value ...)."""
-    extra = list(ctx.args)
-    if extra and extra[0] in ("-params", "--params", "--hyperparams"):
-        extra = extra[1:]
-    elif extra:
-        raise AGCError(f"unexpected argument {extra[0]!r}: hyperparameters go after -params, as key:value")
+    extra = params_of(ctx)
     if out.exists() and not out.is_dir():
         raise AGCError(f"{out}: is a file, not a study's folder")
     name = canonical(algo)

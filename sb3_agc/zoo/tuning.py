@@ -34,11 +34,18 @@ from sb3_agc.zoo.training import Run
 GAMMAS = [0.9, 0.95, 0.98, 0.99]
 
 
-def ppo_space(trial: optuna.Trial) -> dict[str, Any]:
-    """PPO's searched values: the optimiser's step, the returns' horizon and the update's size."""
+def shared_space(trial: optuna.Trial) -> dict[str, Any]:
+    """What every baseline's search samples: the optimiser's step and the returns' horizon."""
     return {
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
         "gamma": trial.suggest_categorical("gamma", GAMMAS),
+    }
+
+
+def ppo_space(trial: optuna.Trial) -> dict[str, Any]:
+    """PPO's searched values: the shared ones and the update's size."""
+    return {
+        **shared_space(trial),
         "gae_lambda": trial.suggest_categorical("gae_lambda", [0.8, 0.9, 0.95]),
         "n_epochs": trial.suggest_categorical("n_epochs", [5, 10, 20]),
         "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
@@ -46,10 +53,9 @@ def ppo_space(trial: optuna.Trial) -> dict[str, Any]:
 
 
 def off_policy_space(trial: optuna.Trial) -> dict[str, Any]:
-    """SAC's and TD3's searched values: the optimiser's step, the returns' horizon, the batch and the target's lag."""
+    """SAC's and TD3's searched values: the shared ones, the batch and the target networks' lag."""
     return {
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
-        "gamma": trial.suggest_categorical("gamma", GAMMAS),
+        **shared_space(trial),
         "batch_size": trial.suggest_categorical("batch_size", [128, 256, 512]),
         "tau": trial.suggest_categorical("tau", [0.001, 0.005, 0.02]),
     }
@@ -91,14 +97,14 @@ class Tuning:
             raise AGCError(f"agc-zoo tune searches {', '.join(SPACES)}, not {self.algo}")
 
     def study(self) -> optuna.Study:
-        """The study in ``folder/study.db``: created, or loaded to go on."""
+        """The study in ``folder/study.db``: created, or loaded to go on. The sampler's seed counts the trials the
+        study holds, so a resumed search samples on from them rather than repeating its first draws."""
         self.folder.mkdir(parents=True, exist_ok=True)
         storage = f"sqlite:///{(self.folder / 'study.db').resolve()}"
-        sampler = optuna.samplers.TPESampler(seed=self.seed)
         name = f"{self.algo}-TinyPhysics-v0"
-        return optuna.create_study(
-            study_name=name, storage=storage, sampler=sampler, direction="minimize", load_if_exists=True
-        )
+        study = optuna.create_study(study_name=name, storage=storage, direction="minimize", load_if_exists=True)
+        study.sampler = optuna.samplers.TPESampler(seed=self.seed + len(study.trials))
+        return study
 
     def trial_folder(self, number: int) -> Path:
         """``folder/<algo>/TinyPhysics-v0_<number>``: rl-zoo3's layout, which names the trained model's algorithm."""
