@@ -1,0 +1,16 @@
+algo: SAC
+conf_file: SAC-residual
+data: /work/shared/data/train
+eval_data: /work/shared/data/eval
+eval_segs: 100
+interrupted_at: 305872
+max_model_rows: 1851920
+model_rows: 367328
+n_timesteps: 1540000
+params: []
+save_freq: 200000
+seed: 0
+synthetic: 0
+total_timesteps: 305872
+trained_agent: null
+wall_s: 1101.3032239880013

@@ -1,0 +1,16 @@
+algo: TD3
+conf_file: TD3-residual
+data: /work/shared/data/train
+eval_data: /work/shared/data/eval
+eval_segs: 100
+interrupted_at: 382576
+max_model_rows: 1851920
+model_rows: 459376
+n_timesteps: 1540000
+params: []
+save_freq: 200000
+seed: 0
+synthetic: 0
+total_timesteps: 382576
+trained_agent: null
+wall_s: 1101.295517049999
