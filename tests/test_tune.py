@@ -2,6 +2,7 @@
 
 import csv
 import shutil
+import sys
 
 import numpy as np
 import pytest
@@ -75,3 +76,10 @@ def test_bad_tune_arguments_give_one_line_errors(tmp_path, train_dir, args, mess
     result = runner.invoke(app, args)
     assert isinstance(result.exception, AGCError), result.output
     assert message in str(result.exception) and "\n" not in str(result.exception)
+
+
+def test_without_optuna_tune_says_which_extra_to_install(monkeypatch, train_dir):
+    monkeypatch.setitem(sys.modules, "optuna", None)  # as in an install without the zoo extra
+    monkeypatch.delitem(sys.modules, "sb3_agc.zoo.tuning", raising=False)
+    result = runner.invoke(app, ["tune", "PPO", "--data", str(train_dir)])
+    assert isinstance(result.exception, AGCError) and "pip install 'sb3-agc[zoo]'" in str(result.exception)

@@ -14,7 +14,6 @@ from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
 from sb3_agc.zoo.registry import canonical
 from sb3_agc.zoo.training import build_kwargs, parse_params, read_config, split_segments
-from sb3_agc.zoo.tuning import Tuning, write_results
 
 
 def tune_command(
@@ -42,6 +41,12 @@ def tune_command(
     extra = params_of(ctx)
     if out.exists() and not out.is_dir():
         raise AGCError(f"{out}: is a file, not a study's folder")
+    try:  # optuna comes with the zoo extra, which the rest of agc-zoo does without
+        from sb3_agc.zoo.tuning import Tuning, write_results
+    except ModuleNotFoundError as e:
+        if e.name != "optuna":
+            raise
+        raise AGCError("agc-zoo tune needs optuna: pip install 'sb3-agc[zoo]'") from None
     name = canonical(algo)
     hyperparams = {**read_config(name, conf_file), **parse_params(extra)}
     build_kwargs(name, hyperparams)  # refuse a bad hyperparameter before anything runs
