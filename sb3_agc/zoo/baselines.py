@@ -61,7 +61,8 @@ def check_actor_warmup(algo: str, steps: int) -> None:
 
 class HoldActor(BaseCallback):
     """Holds the actor's weights for the first ``steps`` env steps, counted from the run's start (a continued run's
-    included), while the critic learns: the actor's parameters take no gradient, so its optimizer skips them.
+    included), while the critic learns: the actor's own parameters (not a features extractor it shares with the
+    critic) take no gradient, so its optimizer skips them.
 
     :param steps: env steps during which the actor is held
     """
@@ -69,15 +70,20 @@ class HoldActor(BaseCallback):
     def __init__(self, steps: int):
         super().__init__()
         self.steps = steps
+        self.held = False
 
     def _hold(self, held: bool) -> None:
-        self.model.actor.requires_grad_(not held)
+        shared = {id(p) for p in self.model.critic.parameters()}
+        for param in self.model.actor.parameters():
+            if id(param) not in shared:
+                param.requires_grad_(not held)
+        self.held = held
 
     def _on_training_start(self) -> None:
         self._hold(self.num_timesteps < self.steps)
 
     def _on_step(self) -> bool:
-        if self.num_timesteps >= self.steps:
+        if self.held and self.num_timesteps >= self.steps:
             self._hold(False)
         return True
 
