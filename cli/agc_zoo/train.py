@@ -12,12 +12,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agc_zoo.evaluate import DataOption, ModelOption
 from agc_zoo.output import console, err_console, progress_bar
 from sb3_agc.controllers import controller_factory
-from sb3_agc.envs.controller import PolicyController
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
-from sb3_agc.zoo.evaluation import policy_function, shows_warmup_steers
+from sb3_agc.zoo.evaluation import policy_results
 from sb3_agc.zoo.registry import canonical
 from sb3_agc.zoo.training import Run, build_kwargs, next_run_folder, parse_params, read_config, split_segments
 
@@ -133,8 +132,7 @@ def train_command(
 
 def report(learner, physics: PhysicsModel, segments: list, name: str) -> None:
     """The trained policy's cost beside the PID's on the held-back segments."""
-    act = policy_function(learner, learner.get_vec_normalize_env())
-    trained = evaluate(physics, segments, lambda sim: PolicyController(sim, act, shows_warmup_steers(learner)))
+    trained = policy_results(learner, physics, segments)
     pid = evaluate(physics, segments, controller_factory("pid"))
     table = Table(title=f"held-back segments ({len(segments)})")
     for column in ("controller", "lataccel_cost", "jerk_cost", "total_cost"):

@@ -16,7 +16,8 @@ from sb3_agc.envs.controller import PolicyController
 from sb3_agc.errors import AGCError
 from sb3_agc.search import PRESETS, Planner, SearchConfig, preset
 from sb3_agc.sim.batch import BatchSim
-from sb3_agc.sim.rollout import BatchController
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import BatchController, evaluate
 from sb3_agc.zoo.baselines import saved_normalization
 from sb3_agc.zoo.registry import canonical, get_algo, own_hyperparameters
 
@@ -40,6 +41,13 @@ def shows_warmup_steers(model: BaseAlgorithm) -> bool:
     """Whether ``model`` was trained on observations that show estimated warm-up steers (AlphaGoControl's
     ``warmup_steers``), so that whatever plays it must build them so too."""
     return bool(getattr(model, "warmup_steers", False))
+
+
+def policy_results(model: BaseAlgorithm, physics: PhysicsModel, segments: list) -> list[dict]:
+    """The costs of ``model``'s policy alone on ``segments``, with the observation it was trained on (its VecNormalize
+    statistics, its warm-up steer option), as ``agc-zoo eval`` scores a saved model."""
+    act = policy_function(model, model.get_vec_normalize_env())
+    return evaluate(physics, segments, lambda sim: PolicyController(sim, act, shows_warmup_steers(model)))
 
 
 def algo_from_path(path: Path) -> str | None:

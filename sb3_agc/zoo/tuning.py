@@ -22,12 +22,10 @@ import optuna
 import yaml
 
 from sb3_agc.envs import ENV_ID
-from sb3_agc.envs.controller import PolicyController
 from sb3_agc.errors import AGCError
 from sb3_agc.files import atomic_write
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.rollout import evaluate
-from sb3_agc.zoo.evaluation import policy_function
+from sb3_agc.zoo.evaluation import policy_results
 from sb3_agc.zoo.registry import canonical
 from sb3_agc.zoo.training import Run
 
@@ -123,8 +121,7 @@ class Tuning:
         start = time.perf_counter()
         learner.learn(run.n_timesteps, callback=run.callbacks)
         run.save(stopped_at_budget=run.stopped_at_budget)
-        act = policy_function(learner, learner.get_vec_normalize_env())
-        results = evaluate(PhysicsModel(self.model_path), self.tune_segments, lambda sim: PolicyController(sim, act))
+        results = policy_results(learner, PhysicsModel(self.model_path), self.tune_segments)
         cost = float(np.mean([r["total_cost"] for r in results]))
         trial.set_user_attr("wall_s", time.perf_counter() - start)
         trial.set_user_attr("model_rows", run.budget()["model_rows"])
@@ -170,7 +167,7 @@ def write_results(study: optuna.Study, tuning: Tuning, command: str) -> tuple[Pa
     if not done:
         return table, None
     best = min(done, key=lambda t: t.value)
-    entry = {k: v for k, v in tuning.hyperparams.items()} | best.params
+    entry = {**tuning.hyperparams, **best.params}
     trained, scored = len(tuning.train_segments), len(tuning.tune_segments)
     header = [
         f"# Tuned by: {command}",
