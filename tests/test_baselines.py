@@ -131,6 +131,8 @@ def test_the_row_budget_stops_training(tmp_path, folders, algo):
         (["-params", "bc_epochs:-1"], "bc_epochs must be finite and at least 0"),
         (["-params", "actor_warmup:-1"], "actor_warmup must be finite and at least 0"),
         (["-params", "actor_warmup:100"], "actor_warmup: for SAC and TD3 only"),
+        (["-params", "pid_anchor:-1"], "pid_anchor must be finite and at least 0"),
+        (["-params", "pid_anchor:2.5"], "pid_anchor: for SAC and TD3 only"),
         (["-params", "noise_type:normal", "noise_std:0.1"], "bad hyperparameter"),
         (["-params", "noise_type:pink", "noise_std:0.1"], "noise_type must be one of"),
     ],
@@ -171,6 +173,29 @@ def test_actor_warmup_holds_the_head_started_actor_while_the_critic_learns(tmp_p
         assert any(not np.allclose(critics[0][k].detach(), critics[1][k].detach()) for k in critics[0])  # the critic learnt
         moved[warmup] = np.abs(learner.predict(obs, deterministic=True)[0][:, 0] - np.clip(expert, -2, 2)).max()
     assert moved[1000] < 1e-5 < moved[16] and moved[0] > 1e-5  # held: still the PID; released: it moves
+
+
+@pytest.mark.parametrize("algo", ["SAC", "TD3"])
+def test_pid_anchor_keeps_the_head_started_actor_near_the_pid(tmp_path, folders, model, algo):
+    train_dir, eval_dir = folders
+    options = ("-c", f"{algo}-residual", "--data", str(train_dir), "--eval-data", str(eval_dir), "-n", "96")
+    obs, expert = pid_rollouts(model, [read_segment(sorted(eval_dir.glob("*.csv"))[0])])
+    moved = {}
+    for alpha in (0, 0.01):  # no anchor, and one that weighs the distance from the PID 100 times the critic's gain
+        params = ("learning_starts:0", "actor_warmup:0", f"pid_anchor:{alpha}", "learning_rate:0.003")
+        result = train(tmp_path / str(alpha), algo, *options, params=params)
+        assert result.exit_code == 0, result.output
+        run = tmp_path / str(alpha) / "logs" / algo.lower() / "TinyPhysics-v0_1"
+        learner = get_algo(algo).load(run / "TinyPhysics-v0.zip", device="cpu")
+        moved[alpha] = np.sqrt(np.mean((learner.predict(obs, deterministic=True)[0][:, 0] - np.clip(expert, -2, 2)) ** 2))
+    assert moved[0.01] < moved[0] / 3, moved
+
+
+def test_pid_anchor_needs_raw_observations(tmp_path, folders):
+    train_dir, eval_dir = folders
+    params = ("pid_anchor:2.5", "normalize:True")
+    with pytest.raises(AGCError, match="pid_anchor reads the PID off raw observations"):
+        train(tmp_path, "SAC", "--data", str(train_dir), "--eval-data", str(eval_dir), params=params)
 
 
 def test_bc_epochs_clones_the_pid_before_rl_and_records_its_loss(tmp_path, folders):

@@ -12,6 +12,12 @@
   transitions of the actor as it starts (with a head start, the PID with its exploration noise); then the actor
   follows the critic. Without it a head-started actor follows an untrained critic's gradient from the first update,
   and Adam moves it by about the learning rate per update whatever that gradient's size. 0 (the default) holds nothing.
+- ``pid_anchor`` (SAC and TD3): TD3+BC's alpha (Fujimoto and Gu, 2021) with the PID as the behaviour to stay near:
+  each actor update also minimises ``mean|Q(s, pi(s))| / alpha * mean((pi(s) - pid(s))^2)`` (actions scaled to
+  [-1, 1], ``pi(s)`` the actor's deterministic action) on a batch of the replay buffer, so the actor leaves the PID
+  only as far as the critic's gain is worth it; a small alpha holds it near the PID, 2.5 is the paper's setting. Without
+  it a head-started actor follows its critic's gradient out of the actions the critic was trained on (the PID's, with
+  their exploration noise) to the steer limits. It reads the PID off raw observations. 0 (the default) adds nothing.
 """
 
 import pickle
@@ -19,12 +25,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch as th
 from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from sb3_agc.algos.alphago_control.policies import pid_action
 from sb3_agc.algos.cloning import clone_pid, pid_rollouts
 from sb3_agc.algos.residual import RESIDUAL_POLICIES
 from sb3_agc.envs import ENV_ID
@@ -33,7 +41,7 @@ from sb3_agc.files import atomic_write
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.zoo.registry import get_algo
 
-BASELINE_KEYS = ("normalize", "noise_type", "noise_std", "bc_epochs", "bc_segments", "actor_warmup")
+BASELINE_KEYS = ("normalize", "noise_type", "noise_std", "bc_epochs", "bc_segments", "actor_warmup", "pid_anchor")
 CRITIC_FIRST = (SAC, TD3)  # the learners that take actor_warmup: an actor and a critic with optimizers of their own
 NORMALIZATION = "vecnormalize.pkl"  # rl-zoo3's name, in the run's TinyPhysics-v0/ folder
 NOISES = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
@@ -53,10 +61,11 @@ def check_baseline_keys(algo: str, hyperparams: dict[str, Any]) -> None:
         raise AGCError(f"{', '.join(given)}: for PPO, SAC and TD3 only (a search learner clones the PID with bc_steps)")
 
 
-def check_actor_warmup(algo: str, steps: int) -> None:
-    """Refuse ``actor_warmup`` for a learner without a critic of its own to warm up first."""
-    if steps and not issubclass(get_algo(algo), CRITIC_FIRST):
-        raise AGCError("actor_warmup: for SAC and TD3 only (their critic learns while the actor is held)")
+def check_actor_critic_keys(algo: str, hyperparams: dict[str, Any]) -> None:
+    """Refuse ``actor_warmup`` and ``pid_anchor`` for a learner without an actor and a critic of its own."""
+    given = [key for key in ("actor_warmup", "pid_anchor") if hyperparams.get(key)]
+    if given and not issubclass(get_algo(algo), CRITIC_FIRST):
+        raise AGCError(f"{', '.join(given)}: for SAC and TD3 only (an actor trained on its own critic's gradient)")
 
 
 class HoldActor(BaseCallback):
@@ -88,6 +97,50 @@ class HoldActor(BaseCallback):
         return True
 
 
+class AnchorActor(BaseCallback):
+    """TD3+BC's actor loss with the PID as the behaviour (``pid_anchor``): before each step of the actor's optimiser,
+    the gradient of ``mean|Q(s, pi(s))| / alpha * mean((pi(s) - pid(s))^2)`` on a replay batch is added to the one
+    the algorithm's own actor loss left (the scale's Q is detached, as in TD3+BC). Nothing is added while no actor
+    parameter takes a gradient (``actor_warmup``).
+
+    :param alpha: TD3+BC's alpha; the smaller, the nearer the PID the actor stays
+    """
+
+    def __init__(self, alpha: float):
+        super().__init__()
+        self.alpha = alpha
+
+    def _on_training_start(self) -> None:
+        optimizer = self.model.actor.optimizer
+        if getattr(optimizer, "anchored", False):  # a second learn() call on the same learner
+            return
+        step = optimizer.step
+
+        def anchored_step(*args, **kwargs):
+            self.add_gradient()
+            return step(*args, **kwargs)
+
+        optimizer.step, optimizer.anchored = anchored_step, True
+
+    def add_gradient(self) -> None:
+        actor, learner = self.model.actor, self.model
+        if not any(p.requires_grad for p in actor.parameters()):
+            return
+        obs = learner.replay_buffer.sample(learner.batch_size, env=learner._vec_normalize_env).observations
+        actions = actor(obs, deterministic=True) if isinstance(learner, SAC) else actor(obs)
+        space = actor.action_space
+        low, high = (th.as_tensor(b, dtype=actions.dtype, device=actions.device) for b in (space.low, space.high))
+        pid = (2 * (pid_action(obs) - low) / (high - low) - 1).clamp(-1, 1)
+        with th.no_grad():
+            scale = learner.critic.q1_forward(obs, actions).abs().mean() / self.alpha
+        distance = ((actions - pid) ** 2).mean()
+        (scale * distance).backward()
+        self.logger.record("train/pid_distance", float(distance.detach()))  # mean squared, scaled actions
+
+    def _on_step(self) -> bool:
+        return True
+
+
 def normalize_kwargs(value: Any, gamma: float | None = None) -> dict[str, Any] | None:
     """VecNormalize's arguments from a config's ``normalize`` (None: no normalisation).
 
@@ -107,10 +160,14 @@ def normalize_kwargs(value: Any, gamma: float | None = None) -> dict[str, Any] |
     return {**kwargs, "gamma": gamma} if gamma is not None else kwargs
 
 
-def check_residual(policy: str, normalization: dict[str, Any] | None) -> None:
-    """Refuse a residual policy on normalised observations: it reads the PID off the raw ones."""
-    if policy == RESIDUAL and normalization is not None and normalization.get("norm_obs", True):
+def check_raw_observations(hyperparams: dict[str, Any], normalization: dict[str, Any] | None) -> None:
+    """Refuse a residual policy or ``pid_anchor`` on normalised observations: both read the PID off the raw ones."""
+    if normalization is None or not normalization.get("norm_obs", True):
+        return
+    if hyperparams.get("policy") == RESIDUAL:
         raise AGCError("a ResidualPolicy reads the PID off raw observations: use normalize: dict(norm_obs=False, ...)")
+    if hyperparams.get("pid_anchor"):
+        raise AGCError("pid_anchor reads the PID off raw observations: use normalize: dict(norm_obs=False, ...)")
 
 
 def normalized(env: VecEnv, kwargs: dict[str, Any], evaluation: bool = False) -> VecNormalize:

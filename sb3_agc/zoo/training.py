@@ -25,11 +25,12 @@ from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import Segment, list_segments, read_segment
 from sb3_agc.sim.synthetic import synthetic_segments
 from sb3_agc.zoo.baselines import (
+    AnchorActor,
     HoldActor,
     action_noise,
-    check_actor_warmup,
+    check_actor_critic_keys,
     check_baseline_keys,
-    check_residual,
+    check_raw_observations,
     head_start,
     normalize_kwargs,
     normalized,
@@ -46,7 +47,7 @@ CONFIGS = importlib.resources.files("sb3_agc") / "configs"
 # Keys of a config entry that describe the run rather than the algorithm, with their types: rl-zoo3's (whose configs
 # write n_timesteps as !!float 1e6), then agc-zoo's evaluation keys, which rl-zoo3 takes as its --eval-freq and
 # --eval-episodes flags instead, then the baselines' wrappers and head start (sb3_agc.zoo.baselines). COUNTS are
-# counts of at least 1; bc_epochs, actor_warmup and noise_std are at least 0.
+# counts of at least 1; bc_epochs, actor_warmup, pid_anchor and noise_std are at least 0.
 EVAL_KEYS = ("eval_freq", "eval_episodes")
 RUN_TYPES: dict[str, Any] = {
     "n_timesteps": float,
@@ -60,6 +61,7 @@ RUN_TYPES: dict[str, Any] = {
     "bc_epochs": int,
     "bc_segments": int,
     "actor_warmup": int,
+    "pid_anchor": float,
     "env_kwargs": dict,
 }
 RUN_KEYS = tuple(RUN_TYPES)
@@ -131,7 +133,7 @@ def build_kwargs(algo: str, hyperparams: dict[str, Any]) -> dict[str, Any]:
     for key, value in run.items():
         if key in COUNTS and not 1 <= value < math.inf:
             raise AGCError(f"bad hyperparameter: {key} must be a finite count of at least 1, not {value!r}")
-        if key in ("bc_epochs", "actor_warmup", "noise_std") and not 0 <= value < math.inf:
+        if key in ("bc_epochs", "actor_warmup", "pid_anchor", "noise_std") and not 0 <= value < math.inf:
             raise AGCError(f"bad hyperparameter: {key} must be finite and at least 0, not {value!r}")
     env_kwargs = run.get("env_kwargs", {})
     unknown = set(env_kwargs) - set(ENV_OPTIONS)
@@ -270,9 +272,9 @@ class Run:
         are checked first, then the run folder is created, and removed again if the algorithm rejects them."""
         self.kwargs = build_kwargs(self.algo, self.hyperparams)
         check_baseline_keys(self.algo, self.hyperparams)
-        check_actor_warmup(self.algo, int(self.hyperparams.get("actor_warmup", 0)))
+        check_actor_critic_keys(self.algo, self.hyperparams)
         self.normalization = normalize_kwargs(self.hyperparams.get("normalize"), self.kwargs.get("gamma"))
-        check_residual(self.hyperparams.get("policy", "MlpPolicy"), self.normalization)
+        check_raw_observations(self.hyperparams, self.normalization)
         noise = action_noise(self.hyperparams.get("noise_type"), self.hyperparams.get("noise_std"), 1)
         if noise is not None:
             self.kwargs["action_noise"] = noise
@@ -327,6 +329,8 @@ class Run:
             self.callbacks.append(Checkpoints(self.save_freq, self.folder, self.budget, self._record_checkpoint))
         if self.hyperparams.get("actor_warmup"):
             self.callbacks.append(HoldActor(int(self.hyperparams["actor_warmup"])))
+        if self.hyperparams.get("pid_anchor"):
+            self.callbacks.append(AnchorActor(float(self.hyperparams["pid_anchor"])))
         if self.max_model_rows is not None:
             self.callbacks.append(RowBudget(self.physics, self.max_model_rows, self.rows_before))
         self.started = time.perf_counter()
