@@ -12,7 +12,7 @@ from sb3_agc.errors import AGCError
 from sb3_agc.search import GuidedMCTS, preset
 from sb3_agc.sim.constants import CONTROL_START_IDX
 from sb3_agc.sim.segments import SegmentBatch, read_segment
-from sb3_agc.sim.warmup import ESTIMATED, SteerEstimator, fit
+from sb3_agc.sim.warmup import ESTIMATED, SteerEstimator, fit, refine
 
 
 @pytest.fixture(scope="module")
@@ -59,6 +59,24 @@ def test_the_search_branches_hold_the_estimates_while_the_warm_up_is_in_the_cont
         task.step(task.expert_action())
     search.search(task)
     assert search.warmup is None  # the warm-up steers have left the context
+
+
+def test_the_simulators_outputs_refine_the_estimates_without_a_logged_steer(model, segments):
+    task = ControlTask.start(model, segments)
+    estimates = SteerEstimator.load()(task.sim.data, task.sim.seg)
+    np.testing.assert_array_equal(refine(task.sim, estimates), estimates)  # nothing observed yet at the first step
+    while task.sim.t < CONTROL_START_IDX + 10:
+        task.step(task.expert_action())
+    rows = model.rows
+    refined = refine(task.sim, estimates)
+    assert model.rows - rows == len(segments) * 25 * 10  # every offset of the grid on each observed step, counted
+    logged = task.sim.data.steer[:, ESTIMATED]
+    assert np.sqrt(np.mean((refined - logged) ** 2)) < 0.5 * np.sqrt(np.mean((estimates - logged) ** 2))
+    offsets = (refined - estimates)[:, 0]
+    np.testing.assert_allclose(refined - estimates, np.repeat(offsets[:, None], len(ESTIMATED), axis=1), atol=1e-12)
+    task.sim.action[:, :CONTROL_START_IDX] = 0.0  # what the simulator played in the warm-up is never read
+    task.sim.data = dataclasses.replace(task.sim.data, steer=np.zeros_like(task.sim.data.steer))
+    np.testing.assert_array_equal(refine(task.sim, estimates), refined)
 
 
 def test_a_bad_estimator_file_is_one_error(tmp_path):

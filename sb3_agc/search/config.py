@@ -54,6 +54,9 @@ class SearchConfig:
         but never shows (:mod:`sb3_agc.sim.warmup`: a regression on the shown lateral accelerations and states), in
         place of the controller's own discarded warm-up outputs; they fill the model's context for the first 19 control
         steps, where a context without them describes a car that was not steering
+    :param warmup_offset: with ``warmup_steers``, the estimates are shifted by the posterior mean of their common error
+        given the lateral accelerations the simulator has returned since the first control step
+        (:func:`sb3_agc.sim.warmup.refine`; about 11 model rows per control step and segment over an episode)
     :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous
         search chose, and offer that previous plan as a candidate (after the prior's own action with
         ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
@@ -108,6 +111,7 @@ class SearchConfig:
     transitions: str = "sample"
     nearest_tokens: bool = True
     warmup_steers: bool = False
+    warmup_offset: bool = False
     warm_start: bool = False
     refine: bool = False
     plan: int = 0
@@ -159,6 +163,7 @@ class SearchConfig:
                 "gauss_newton needs plans, transitions=expected and expected_cost",
             ),
             (self.damping >= 0, "damping must be at least 0"),
+            (self.warmup_steers or not self.warmup_offset, "warmup_offset refines warmup_steers' estimates: set both"),
             (self.smooth_cost >= 0 and self.variance_cost >= 0, "smooth_cost and variance_cost must be at least 0"),
         ]
         for ok, message in checks:

@@ -17,7 +17,7 @@ from sb3_agc.search.tree import Trees
 from sb3_agc.sim.batch import BatchSim, step_weights
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
 from sb3_agc.sim.twin import twin_of
-from sb3_agc.sim.warmup import shipped
+from sb3_agc.sim.warmup import refine, shipped
 
 PolicyFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> mean actions [rows]
 ValueFn = Callable[[np.ndarray], np.ndarray]  # observations [rows, 304] -> values [rows], in return units
@@ -161,6 +161,8 @@ class GuidedMCTS:
         rows_before = task.sim.model.rows  # a twin's rows count into the task's model too
         in_context = task.sim.t < CONTROL_START_IDX + CONTEXT_LENGTH  # the warm-up's steers are still in the context
         self.warmup = self.estimator(task.sim.data, task.sim.seg) if self.estimator and in_context else None
+        if self.warmup is not None and cfg.warmup_offset:
+            self.warmup = refine(task.sim, self.warmup)
         prior = None if cfg.prior == "uniform" else np.clip(self._policy_action(cfg.prior, task), *STEER_RANGE)
         length = max(cfg.plan, 1)
         if cfg.warm_start and (self.previous is None or self.previous.shape != (roots, length)):

@@ -12,6 +12,13 @@ square, and multiplied by it), fitted on training segments' warm-ups (:func:`fit
 steers of the context at the first control step it reads steps up to ``CONTROL_START_IDX + 5``, which the future plan
 shows, and never a steer. The shipped coefficients (``warmup_steer.npz``) were fitted on the 300 training segments
 ``../shared/data/train`` (00100-00399).
+
+The estimate's error is nearly one number per segment: on 100 held-out training segments its errors at the 20 steps
+correlate 0.95 or more at every lag (RMSE 0.089). The simulator's own outputs from the first control step on were
+drawn from the model with the logged steers in its context, so each one is evidence about that common error:
+:func:`refine` shifts the estimates by the posterior mean of a common offset given the lateral accelerations the
+controller has been shown since the first control step (a Gaussian prior of sd :data:`OFFSET_SD` on a grid of
+offsets, the model's exact token likelihood), reading the controller's own steers from then on and never a logged one.
 """
 
 import functools
@@ -21,13 +28,16 @@ from pathlib import Path
 import numpy as np
 
 from sb3_agc.errors import AGCError
-from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
+from sb3_agc.sim.batch import BatchSim, softmax
+from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE, TEMPERATURE
 from sb3_agc.sim.segments import Segment, SegmentBatch
 
 LAGS = np.arange(-3, 7)  # the steps around k whose lateral and roll accelerations a steer's estimate reads
 ESTIMATED = np.arange(CONTROL_START_IDX - CONTEXT_LENGTH, CONTROL_START_IDX)  # the warm-up steps a context can hold
 FIT_STEPS = np.arange(CONTEXT_LENGTH + 10, CONTROL_START_IDX)  # warm-up steps a fit learns from
 SHIPPED = Path(__file__).with_name("warmup_steer.npz")
+OFFSET_SD = 0.09  # the prior sd of the estimates' common error: their RMSE on 100 held-out training segments
+OFFSETS = np.linspace(-0.3, 0.3, 25)  # the common offsets that refine() weighs, about 3.3 prior sds either side
 
 
 def features(lataccel: np.ndarray, roll: np.ndarray, v_ego: np.ndarray, a_ego: np.ndarray, k: int) -> np.ndarray:
@@ -99,3 +109,30 @@ def fit(segments: list[Segment], ridge: float = 1.0) -> SteerEstimator:
     z = (x - centre) / scale
     weights = np.linalg.solve(z.T @ z + ridge * np.eye(z.shape[1]), z.T @ (y - y.mean()))
     return SteerEstimator(centre, scale, weights, float(y.mean()))
+
+
+def refine(sim: BatchSim, estimates: np.ndarray) -> np.ndarray:
+    """``estimates`` (of the steers of steps ``ESTIMATED``, one row per row of ``sim``) plus the posterior mean of their
+    common error, given the lateral accelerations that ``sim`` returned from ``CONTROL_START_IDX`` to its step ``t - 1``
+    whose contexts hold warm-up steers. Each such step's likelihood is the model's probability of the token it drew,
+    with the estimates plus an offset in place of the warm-up steers and ``sim``'s own steers after them; the model
+    rows it evaluates (``len(OFFSETS)`` per row and observed step) count on ``sim``'s model.
+    """
+    observed = np.arange(CONTROL_START_IDX, min(sim.t, CONTROL_START_IDX + CONTEXT_LENGTH - 1))
+    if len(observed) == 0:
+        return estimates
+    rows, grid, n = len(sim), len(OFFSETS), len(observed)
+    steer = np.repeat(sim.action[:, None], grid, axis=1)  # [rows, grid, T]; warm-up columns are replaced below
+    steer[:, :, ESTIMATED] = estimates[:, None] + OFFSETS[None, :, None]
+    windows = observed[:, None] + np.arange(1 - CONTEXT_LENGTH, 1)  # [n, 20] the steps each observed step reads
+    states = np.empty((rows, grid, n, CONTEXT_LENGTH, 4), dtype=np.float32)
+    states[..., 0] = steer[:, :, windows]
+    states[..., 1:] = sim.data.states32[sim.seg][:, None, windows]
+    tokens = np.broadcast_to(sim.tokens[:, None, windows - 1], (rows, grid, n, CONTEXT_LENGTH))
+    logits = sim.model.logits(states.reshape(-1, CONTEXT_LENGTH, 4), tokens.reshape(-1, CONTEXT_LENGTH))
+    probs = softmax(logits / TEMPERATURE).reshape(rows, grid, n, -1)
+    drawn = np.take_along_axis(probs, sim.tokens[:, None, observed, None].repeat(grid, axis=1), axis=-1)[..., 0]
+    log_posterior = np.log(np.maximum(drawn, 1e-30)).sum(axis=2) - OFFSETS**2 / (2 * OFFSET_SD**2)
+    weights = np.exp(log_posterior - log_posterior.max(axis=1, keepdims=True))
+    offset = (weights * OFFSETS).sum(axis=1) / weights.sum(axis=1)
+    return np.clip(estimates + offset[:, None], *STEER_RANGE)
