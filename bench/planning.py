@@ -24,7 +24,7 @@ import numpy as np
 from sim_throughput import raw_rate  # noqa: E402  (a sibling bench script)
 
 from sb3_agc.controllers import controller_factory
-from sb3_agc.search import Planner, preset
+from sb3_agc.search import Planner, SearchConfig, preset
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
@@ -48,11 +48,19 @@ SWEEP = {
 }
 
 
+def cache_key(method: str, seed: int, **settings):
+    """What a row's measurement depends on: the PID, or the search's settings that differ from SearchConfig's defaults
+    (not the preset's name, so a preset renamed keeps its rows, and a new setting at its default keeps every row)."""
+    if method == "pid":
+        return "pid"
+    config, defaults = dataclasses.asdict(preset(method, seed=seed, **settings)), dataclasses.asdict(SearchConfig())
+    return {k: v for k, v in config.items() if v != defaults[k]}
+
+
 def run(model: PhysicsModel, segments, method: str, seed: int, raw: float, cache: Path | None = None, **settings) -> dict:
     """One row, measured, or read from ``cache`` where the same method, settings, seed and segments were measured; a
     row keeps the raw onnxruntime rate of the run that measured it, so its speed ratio is one run's."""
-    search = None if method == "pid" else dataclasses.asdict(preset(method, seed=seed, **settings))  # what was run
-    key = json.dumps([method, search, [getattr(s, "name", str(s)) for s in segments]])
+    key = json.dumps([cache_key(method, seed, **settings), [getattr(s, "name", str(s)) for s in segments]])
     saved = cache / f"{hashlib.sha256(key.encode()).hexdigest()[:16]}.json" if cache else None
     if saved is not None and saved.is_file():
         return json.loads(saved.read_text())["row"]
