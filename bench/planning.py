@@ -39,12 +39,13 @@ METHODS = [
     "guided-mcts-v2",
     "guided-mcts-v3",
     "guided-mcts-v4",
+    "guided-mcts-v5",
     "guided-mcts",
     "ablation-no-sampling",
     "ablation-no-rollouts",
 ]
 SWEEP = {
-    "warmup_steers": [False],
+    "warmup_offset": [False],
 }
 
 

@@ -158,6 +158,7 @@ def test_settings_are_checked():
         "guided-mcts-v2",
         "guided-mcts-v3",
         "guided-mcts-v4",
+        "guided-mcts-v5",
         "mcts",
         "ablation-no-sampling",
         "ablation-no-rollouts",

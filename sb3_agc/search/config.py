@@ -234,11 +234,18 @@ PRESETS["guided-mcts-v3"] = PRESETS["guided-mcts-v2"].replace(gauss_newton=True)
 # nearest tokens 50.32 (v3 52.43); then horizon 9 (12 steps in all) 49.75, horizon 6 50.16; twice the simulations at
 # horizon 17 (1,250 rows) 50.09: more search does not buy more here.
 PRESETS["guided-mcts-v4"] = PRESETS["guided-mcts-v3"].replace(nearest_tokens=True, horizon=9)
-# The measured default: v4 whose branches hold estimates of the logged warm-up steers (sb3_agc.sim.warmup) instead of
+# v5: v4 whose branches hold estimates of the logged warm-up steers (sb3_agc.sim.warmup) instead of
 # the controller's own warm-up outputs, for the model's context in the first 19 control steps. Same 380 rows. On the
 # 4 training segments (estimator fitted on 00104-00399): 42.78 against v4's 49.75; with the logged steers themselves
 # (an oracle no controller has) 41.12. On the first 20 evaluation segments: 39.19, 0.534 of the PID (v4 0.689).
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True)
+PRESETS["guided-mcts-v5"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True)
+# The measured default (v6): v5 whose warm-up estimates are shifted by the posterior mean of their common error, given
+# the lateral accelerations the simulator has returned since the first control step (sb3_agc.sim.warmup.refine; its
+# prior sd from held-out training segments). On training segments 00100-00109 with an estimator fitted on 00200-00399
+# only: 46.02 against v5's 46.44 (the five segments whose estimate is off by more than 0.055 in steer gain 1.0-1.8
+# each, the other five lose 0.2-1.1); on eval 00000-00009 33.30 against 33.58, where the logged steers (an oracle)
+# give 31.32: the offset is identified about five control steps in, after the first steps have already played it.
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True)
 
 
 def preset(name: str, **changes) -> SearchConfig:
