@@ -41,7 +41,9 @@ train AlphaGoControl/full agc -c AlphaGoControl-full --save-freq 1600
 zips=("$models/AlphaGoControl/TinyPhysics-v0.zip" "$models/AlphaGoControl/full/TinyPhysics-v0.zip")
 for algo in PPO SAC TD3; do
   # -n is a ceiling: the row budget ends each run
-  train "$algo" "$algo" -n 100000000 --max-model-rows "$rows"
+  plain=()
+  if [ "$algo" = PPO ]; then plain=(-params normalize:True); fi  # the PPO row's normalisation (see configs/PPO.yml)
+  train "$algo" "$algo" -n 100000000 --max-model-rows "$rows" "${plain[@]}"
   train "$algo/residual" "$algo" -c "$algo-residual" -n 100000000 --max-model-rows "$rows"
   zips+=("$models/$algo/TinyPhysics-v0.zip" "$models/$algo/residual/TinyPhysics-v0.zip")
   if [ "${LADDER:-0}" = 1 ]; then
@@ -49,7 +51,7 @@ for algo in PPO SAC TD3; do
     zips+=("$models/$algo/residual-10x/TinyPhysics-v0.zip")
   fi
 done
-for name in AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts; do
+for name in AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts PPO/synthetic SAC/synthetic; do
   if [ -f "$models/$name/TinyPhysics-v0.zip" ]; then zips+=("$models/$name/TinyPhysics-v0.zip"); fi  # synthetic-trained
 done
 
