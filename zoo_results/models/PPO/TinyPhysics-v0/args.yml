@@ -1,0 +1,16 @@
+algo: PPO
+conf_file: PPO
+data: /work/shared/data/train
+eval_data: /work/shared/data/eval
+eval_segs: 100
+max_model_rows: 1851920
+model_rows: 1852160
+n_timesteps: 3000000
+params: []
+save_freq: null
+seed: 0
+stopped_at_budget: true
+synthetic: 0
+total_timesteps: 1542400
+trained_agent: null
+wall_s: 2585.146608380004
