@@ -26,6 +26,12 @@ from sb3_agc.algos.alphago_control.policies import ResidualHead, ResidualPolicy,
 EDGE = 1 - 1e-6  # atanh's argument stays inside (-1, 1): a PID at or past the steer range plays just inside its edge
 
 
+def scaled_pid(obs: th.Tensor, low: th.Tensor, high: th.Tensor) -> th.Tensor:
+    """The PID's action read off observations ``[n, OBS_SIZE]``, scaled from the steer's box ``[low, high]`` to
+    [-1, 1], the squashed actors' action space: ``[n, 1]``, not clipped."""
+    return 2 * (pid_action(obs) - low) / (high - low) - 1
+
+
 class SquashedResidual(th.nn.Module):
     """Pre-tanh mean = atanh(the PID's action scaled to [-1, 1]) + a zero-initialised linear map of the latent.
 
@@ -40,7 +46,7 @@ class SquashedResidual(th.nn.Module):
         self.register_buffer("high", th.as_tensor(action_space.high, dtype=th.float32))
 
     def forward(self, latent: th.Tensor, features: th.Tensor) -> th.Tensor:
-        scaled = 2 * (pid_action(features) - self.low) / (self.high - self.low) - 1
+        scaled = scaled_pid(features, self.low, self.high)
         return self.head(th.cat([latent, th.atanh(scaled.clamp(-EDGE, EDGE))], dim=1))
 
 

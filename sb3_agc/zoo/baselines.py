@@ -32,9 +32,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_agc.algos.alphago_control.policies import pid_action
 from sb3_agc.algos.cloning import clone_pid, pid_rollouts
-from sb3_agc.algos.residual import RESIDUAL_POLICIES
+from sb3_agc.algos.residual import RESIDUAL_POLICIES, scaled_pid
 from sb3_agc.envs import ENV_ID
 from sb3_agc.errors import AGCError
 from sb3_agc.files import atomic_write
@@ -130,7 +129,7 @@ class AnchorActor(BaseCallback):
         actions = actor(obs, deterministic=True) if isinstance(learner, SAC) else actor(obs)
         space = actor.action_space
         low, high = (th.as_tensor(b, dtype=actions.dtype, device=actions.device) for b in (space.low, space.high))
-        pid = (2 * (pid_action(obs) - low) / (high - low) - 1).clamp(-1, 1)
+        pid = scaled_pid(obs, low, high).clamp(-1, 1)
         with th.no_grad():
             scale = learner.critic.q1_forward(obs, actions).abs().mean() / self.alpha
         distance = ((actions - pid) ** 2).mean()
