@@ -41,9 +41,7 @@ train AlphaGoControl/full agc -c AlphaGoControl-full --save-freq 1600
 zips=("$models/AlphaGoControl/TinyPhysics-v0.zip" "$models/AlphaGoControl/full/TinyPhysics-v0.zip")
 for algo in PPO SAC TD3; do
   # -n is a ceiling: the row budget ends each run
-  plain=()
-  if [ "$algo" = PPO ]; then plain=(-params normalize:True); fi  # the PPO row's normalisation (see configs/PPO.yml)
-  train "$algo" "$algo" -n 100000000 --max-model-rows "$rows" "${plain[@]}"
+  train "$algo" "$algo" -n 100000000 --max-model-rows "$rows"
   train "$algo/residual" "$algo" -c "$algo-residual" -n 100000000 --max-model-rows "$rows"
   zips+=("$models/$algo/TinyPhysics-v0.zip" "$models/$algo/residual/TinyPhysics-v0.zip")
   if [ "${LADDER:-0}" = 1 ]; then

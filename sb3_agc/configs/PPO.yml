@@ -1,7 +1,6 @@
 # rl-zoo3 format. PPO on the batched VecEnv: 16 segments per model call; one rollout is one full episode (400 steps).
-# The eval-set row normalises observations and rewards (`-params normalize:True`, VecNormalize as rl-zoo3 does); it is
-# not this entry's default yet because a run with normalised observations cannot resume from a checkpoint taken
-# mid-episode (the resume check compares the raw observation with the saved, normalised one). learning_rate, gamma,
+# Observations and rewards are normalised (VecNormalize, as rl-zoo3 does; a checkpoint carries its statistics, so
+# a run resumes exactly mid-episode). learning_rate, gamma,
 # gae_lambda, n_epochs and clip_range are the best of a short Optuna search on training segments only (zoo_results/tuning/PPO/:
 # `agc-zoo tune PPO -c PPO --data ../shared/data/train --n-trials 8 --max-model-rows 240000 -params normalize:True`,
 # seed 0; 355.5 on train 00100-00115, where the PID scores 75.74: from scratch, 240,000 rows are far too few); before it
@@ -10,6 +9,7 @@
 TinyPhysics-v0:
   n_timesteps: 200000
   policy: MlpPolicy
+  normalize: true
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-2)"
   n_envs: 16
   eval_freq: 40000

@@ -1,10 +1,12 @@
 """Checkpoints that resume exactly: the model, its replay buffer and every random state, saved at a rollout's start.
 
 A resumed run gets the weights an uninterrupted run of the same seed gets: what a model's ``.zip`` leaves out (the
-random generators of torch, numpy, Python, the action space and the learner, and the environment mid-episode) travels
+random generators of torch, numpy, Python, the action space and the learner, the environment mid-episode and its
+VecNormalize statistics with their running returns) travels
 inside the checkpoint's ``.zip`` as one extra attribute, which :func:`restore` takes out again after loading.
 """
 
+import copy
 import random
 from collections.abc import Callable
 from pathlib import Path
@@ -14,6 +16,7 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_agc.errors import AGCError
 from sb3_agc.files import atomic_write
@@ -27,6 +30,11 @@ def _env(model: BaseAlgorithm):
     return env.unwrapped if env is not None and hasattr(env.unwrapped, "snapshot") else None
 
 
+def _statistics(vec: VecNormalize) -> dict[str, Any]:
+    """What a VecNormalize learns as it runs: its running statistics and each env's discounted return so far."""
+    return {"obs_rms": vec.obs_rms, "ret_rms": vec.ret_rms, "returns": vec.returns}
+
+
 def save_checkpoint(model: BaseAlgorithm, path: Path, budget: dict[str, Any], replay_buffer: str | None = None) -> None:
     """Save ``model`` atomically to ``path`` with what resuming it exactly needs.
 
@@ -35,6 +43,7 @@ def save_checkpoint(model: BaseAlgorithm, path: Path, budget: dict[str, Any], re
     """
     env = _env(model)
     generator = getattr(model, "rng", None)  # AlphaGoControl's own, which its .zip leaves out
+    vec = model.get_vec_normalize_env()
     setattr(
         model,
         STATE,
@@ -42,6 +51,7 @@ def save_checkpoint(model: BaseAlgorithm, path: Path, budget: dict[str, Any], re
             "budget": budget,
             "replay_buffer": replay_buffer,
             "env": env.snapshot() if env is not None else None,
+            "normalization": copy.deepcopy(_statistics(vec)) if vec is not None else None,
             "torch": th.get_rng_state(),
             "numpy": np.random.get_state(),
             "random": random.getstate(),
@@ -68,10 +78,17 @@ def restore(model: BaseAlgorithm, path: Path) -> dict[str, Any] | None:
         if not buffer.is_file():
             raise AGCError(f"{path}: its replay buffer {buffer.name} is gone (only the newest checkpoint keeps one)")
         model.load_replay_buffer(buffer)
+    vec = model.get_vec_normalize_env()
+    if state.get("normalization") is not None and vec is not None:
+        for name, value in state["normalization"].items():
+            setattr(vec, name, value)
     env = _env(model)
     if state["env"] is not None and env is not None:
         env.restore(state["env"])
-        if model._last_obs is not None and not np.array_equal(env.observe(), model._last_obs):
+        observed = env.observe()
+        if vec is not None and vec.norm_obs:  # the model's last observation went through the statistics just restored
+            observed = vec.normalize_obs(observed)
+        if model._last_obs is not None and not np.array_equal(observed, model._last_obs):
             raise AGCError(f"{path}: its episode does not replay on these segments and model; resume with the run's data")
     th.set_rng_state(state["torch"])
     np.random.set_state(state["numpy"])
