@@ -123,11 +123,7 @@ class BatchSim:
         self.requested[:, t] = np.clip(action, *STEER_RANGE)
         self.action[:, t] = np.clip(d.steer[s, t], *STEER_RANGE) if t < CONTROL_START_IDX else self.requested[:, t]
 
-        window = slice(t - CONTEXT_LENGTH + 1, t + 1)
-        states = np.empty((len(s), CONTEXT_LENGTH, 4), dtype=np.float32)
-        states[..., 0] = self.action[:, window]
-        states[..., 1:] = d.states32[s, window]
-        probs = softmax(self.model.logits(states, self.tokens[:, t - CONTEXT_LENGTH : t]) / TEMPERATURE)
+        probs = self.distribution(t)
         self.probs = probs
 
         current = self.current
@@ -147,6 +143,15 @@ class BatchSim:
         self.tokens[:, t] = nearest_token(new) if self.expected and self.nearest else encode(new)
         self.t += 1
         return new
+
+    def distribution(self, t: int) -> np.ndarray:
+        """The model's token distribution for step ``t`` from the histories as they stand, ``[rows, 1024]`` float32
+        (one model call; what :meth:`step` samples from)."""
+        window = slice(t - CONTEXT_LENGTH + 1, t + 1)
+        states = np.empty((len(self.seg), CONTEXT_LENGTH, 4), dtype=np.float32)
+        states[..., 0] = self.action[:, window]
+        states[..., 1:] = self.data.states32[self.seg, window]
+        return softmax(self.model.logits(states, self.tokens[:, t - CONTEXT_LENGTH : t]) / TEMPERATURE)
 
     def step_cost(self, t: int) -> np.ndarray:
         """Each row's share of the official total cost earned at step ``t`` (zero outside the cost window).

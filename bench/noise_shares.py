@@ -1,0 +1,102 @@
+"""How much of a controller's cost the simulator's sampling noise explains, and how the controller reacts to it.
+
+    python bench/noise_shares.py [--data DIR] [--num-segs N] [--method pid|PRESET|MODEL.zip] [--set key=value ...]
+
+Along the controller's run on the sampled plant (the official simulator), each control step's innovation is its
+sampled lateral acceleration minus the expectation the model gave it from the same context. The script prints, in
+cost units per segment:
+
+- floor: the innovations' own cost, in the lataccel and the jerk term of their step (no controller removes it: a
+  step's steer moves the next steps' lateral acceleration, not its own);
+- propagated: the tracking cost of the planned error (target minus the step's expectation) that a least-squares fit
+  on the previous 8 innovations explains: the noise that the model carries forward before the controller undoes it;
+- residual: the rest of the planned error's tracking cost, the controller's own error;
+- the fit's coefficients on the innovations 1-4 steps back, and the steer's reaction: the coefficient of a step's
+  steer change on the previous step's innovation (the sign flipped: steer per unit of lateral acceleration).
+"""
+
+import argparse
+
+import numpy as np
+
+from sb3_agc.sim.assets import resolve_model, resolve_segments
+from sb3_agc.sim.batch import JERK_WEIGHT, LATACCEL_WEIGHT, outcomes
+from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX
+from sb3_agc.sim.model import PhysicsModel
+from sb3_agc.sim.rollout import evaluate
+from sb3_agc.zoo.evaluation import make_factory
+from sb3_agc.zoo.training import parse_params
+
+LAGS = 8  # innovations in the fit of the planned error
+FIT_FROM = CONTROL_START_IDX + 10  # steps the fits use: past the first control steps' warm-up transient
+REACT_LAGS = 4
+
+
+def lagged(x: np.ndarray, steps: np.ndarray, lags: int) -> np.ndarray:
+    """``x`` at ``steps - 1 .. steps - lags``, ``[rows, steps, lags]``."""
+    return np.stack([x[:, steps - k] for k in range(1, lags + 1)], axis=-1)
+
+
+def fit(features: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Least-squares coefficients of ``y`` on ``features`` and a constant (the constant last)."""
+    flat = features.reshape(-1, features.shape[-1])
+    return np.linalg.lstsq(np.c_[flat, np.ones(len(flat))], y.reshape(-1), rcond=None)[0]
+
+
+def shares(target: np.ndarray, lataccel: np.ndarray, expected: np.ndarray, action: np.ndarray) -> dict:
+    """The decomposition above from one run's ``[rows, T]`` histories."""
+    innovation = lataccel - expected
+    window = slice(CONTROL_START_IDX + 1, COST_END_IDX)
+    floor = (LATACCEL_WEIGHT + JERK_WEIGHT) * np.sum(innovation[:, window] ** 2, axis=1)
+    steps = np.arange(FIT_FROM, COST_END_IDX)
+    planned = (target - expected)[:, steps]
+    past = lagged(innovation, steps, LAGS)
+    coef = fit(past, planned)
+    explained = past @ coef[:LAGS]
+    steer = np.arange(FIT_FROM + 10, COST_END_IDX - 1)
+    reaction = fit(lagged(innovation, steer, REACT_LAGS), action[:, steer] - action[:, steer - 1])
+    return {
+        "floor": float(np.mean(floor)),
+        "propagated": float(np.mean(LATACCEL_WEIGHT * np.sum(explained**2, axis=1))),
+        "residual": float(np.mean(LATACCEL_WEIGHT * np.sum((planned - explained) ** 2, axis=1))),
+        "lags": coef[:REACT_LAGS],
+        "reaction": float(-reaction[0]),
+    }
+
+
+def run(model: PhysicsModel, segments: list, method: str, settings: dict) -> tuple[float, dict]:
+    """The controller's mean total cost on ``segments`` (one batch) and its :func:`shares`."""
+    kept: dict[str, np.ndarray] = {}
+
+    def on_batch(_, sim) -> None:  # each step's expectation from its own realised context
+        expected = np.zeros_like(sim.lataccel)
+        for t in range(CONTROL_START_IDX, COST_END_IDX):
+            p = sim.distribution(t).astype(np.float64)
+            expected[:, t] = np.sum(p * outcomes(sim.lataccel[:, t - 1]), axis=1) / np.sum(p, axis=1)
+        kept.update(target=sim.data.target[sim.seg], lataccel=sim.lataccel, expected=expected, action=sim.action)
+
+    results = evaluate(model, segments, make_factory(method, settings or None), len(segments), on_batch)
+    return float(np.mean([r["total_cost"] for r in results])), shares(**kept)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data")
+    parser.add_argument("--model")
+    parser.add_argument("--num-segs", type=int, default=4)
+    parser.add_argument("--method", default="pid")
+    parser.add_argument("--set", action="append", default=[], help="a search setting, key=value")
+    args = parser.parse_args()
+    model = PhysicsModel(resolve_model(args.model))
+    segments = resolve_segments(args.data, args.num_segs)
+    settings = parse_params(args.set, sep="=", what="search setting")
+    total, s = run(model, segments, args.method, settings)
+    print(
+        f"{args.method} {settings or ''} on {len(segments)} segments: total {total:.2f}; floor {s['floor']:.2f}, "
+        f"propagated {s['propagated']:.2f}, residual {s['residual']:.2f}; planned error on the innovations 1-4 steps "
+        f"back {np.round(s['lags'], 2).tolist()}; steer reaction {s['reaction']:.2f} per unit innovation"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,33 @@
+"""bench/noise_shares.py's decomposition recovers what a synthetic run was built with."""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+from sb3_agc.sim.batch import JERK_WEIGHT, LATACCEL_WEIGHT
+from sb3_agc.sim.constants import COST_END_IDX
+
+spec = importlib.util.spec_from_file_location("noise_shares", Path(__file__).parents[1] / "bench" / "noise_shares.py")
+noise_shares = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(noise_shares)
+
+
+def test_shares_recover_the_built_in_propagation_and_reaction():
+    rng = np.random.default_rng(0)
+    rows, steps = 3, COST_END_IDX + 10
+    innovation = 0.05 * rng.standard_normal((rows, steps))
+    own = 0.01 * rng.standard_normal((rows, steps))  # the controller's own error, independent of the noise
+    planned = -0.9 * np.roll(innovation, 1, axis=1) - 0.4 * np.roll(innovation, 2, axis=1) + own
+    expected = rng.standard_normal((rows, steps))
+    target, lataccel = expected + planned, expected + innovation
+    action = np.cumsum(-0.3 * np.roll(innovation, 1, axis=1), axis=1)  # each step's change reacts to the last innovation
+    s = noise_shares.shares(target, lataccel, expected, action)
+    np.testing.assert_allclose(s["lags"], [-0.9, -0.4, 0.0, 0.0], atol=0.01)
+    assert abs(s["reaction"] - 0.3) < 1e-9
+    window = slice(noise_shares.FIT_FROM, COST_END_IDX)
+    built = LATACCEL_WEIGHT * np.sum(own[:, window] ** 2, axis=1).mean()
+    assert abs(s["residual"] - built) < 0.05 * built
+    assert s["propagated"] > 10 * s["residual"]
+    floor = (LATACCEL_WEIGHT + JERK_WEIGHT) * np.sum(innovation[:, 101:COST_END_IDX] ** 2, axis=1).mean()
+    assert abs(s["floor"] - floor) < 1e-9
