@@ -247,8 +247,9 @@ PRESETS["guided-mcts-v5"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True
 # give 31.32: the offset is identified about five control steps in, after the first steps have already played it.
 PRESETS["guided-mcts-v6"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True)
 # The measured default (v7): v6 that plays, and warm-starts the next step from, its highest-Q plan instead of the
-# softmax(Q / 0.3)-weighted mean of its children (the draws still recentre on that mean between waves). On train
-# 00100-00103: 41.51 against v6's 42.46 (softmax temperature 0.1 instead: 41.77); of the tracking error that the
+# softmax(Q / 0.3)-weighted mean of its children (with Gauss-Newton the waves centre on its plan, so the temperature
+# now sets only the softmax(Q / tau) targets). On train 00100-00103: 41.51 against v6's 42.46 (v6 with temperature
+# 0.1: 41.77; v7 with it: 41.51 again, the same actions); of the tracking error that the
 # simulator's noise does not explain, 2.80 is left against v6's 3.71 (zoo_results/planning.md). Same rows.
 PRESETS["guided-mcts"] = PRESETS["guided-mcts-v6"].replace(choose="q")
 
