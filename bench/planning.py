@@ -40,7 +40,6 @@ METHODS = [
     "guided-mcts-v3",
     "guided-mcts-v4",
     "guided-mcts-v5",
-    "guided-mcts-v6",
     "guided-mcts",
     "ablation-no-sampling",
     "ablation-no-rollouts",

@@ -116,8 +116,8 @@ def test_warm_start_offers_the_prior_then_the_previous_plan(task):
     assert (first.action != pid).any()  # the search does move off the PID
 
 
-def test_v6_plays_the_softmax_weighted_mean_of_its_root_actions(task):
-    config = preset("guided-mcts-v6", simulations=8, wave=8, horizon=3)
+def test_the_default_plays_the_softmax_weighted_mean_of_its_root_actions(task):
+    config = preset("guided-mcts", simulations=8, wave=8, horizon=3)
     assert config.choose == "mean"
     result = GuidedMCTS(config).search(task)
     weights = np.exp((result.q - result.q.max(axis=1, keepdims=True)) / config.temperature)
@@ -125,17 +125,6 @@ def test_v6_plays_the_softmax_weighted_mean_of_its_root_actions(task):
     np.testing.assert_allclose(result.action, expected, rtol=0, atol=1e-12)
     best = result.actions[np.arange(3), np.argmax(result.q, axis=1)]
     assert not np.allclose(result.action, best)  # not the argmax
-
-
-def test_the_default_plays_its_highest_q_plan_and_warm_starts_from_it(task):
-    config = preset("guided-mcts", simulations=16, wave=8, horizon=3, sigma=0.02)  # a Gauss-Newton wave after the first
-    search = GuidedMCTS(config)
-    result = search.search(task)
-    best = np.argmax(result.q, axis=1)
-    np.testing.assert_array_equal(result.action, result.actions[np.arange(3), best])
-    plan = result.plans[np.arange(3), best]
-    np.testing.assert_array_equal(search.previous, np.concatenate([plan[:, 1:], plan[:, -1:]], axis=1))
-    assert not np.allclose(search.previous, 0.0)  # a plan that moved off the PID
 
 
 def test_refine_draws_later_waves_around_the_best_child(task):

@@ -239,19 +239,13 @@ PRESETS["guided-mcts-v4"] = PRESETS["guided-mcts-v3"].replace(nearest_tokens=Tru
 # 4 training segments (estimator fitted on 00104-00399): 42.78 against v4's 49.75; with the logged steers themselves
 # (an oracle no controller has) 41.12. On the first 20 evaluation segments: 39.19, 0.534 of the PID (v4 0.689).
 PRESETS["guided-mcts-v5"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True)
-# v6: v5 whose warm-up estimates are shifted by the posterior mean of their common error, given
+# The measured default (v6): v5 whose warm-up estimates are shifted by the posterior mean of their common error, given
 # the lateral accelerations the simulator has returned since the first control step (sb3_agc.sim.warmup.refine; its
 # prior sd from held-out training segments). On training segments 00100-00109 with an estimator fitted on 00200-00399
 # only: 46.02 against v5's 46.44 (the five segments whose estimate is off by more than 0.055 in steer gain 1.0-1.8
 # each, the other five lose 0.2-1.1); on eval 00000-00009 33.30 against 33.58, where the logged steers (an oracle)
 # give 31.32: the offset is identified about five control steps in, after the first steps have already played it.
-PRESETS["guided-mcts-v6"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True)
-# The measured default (v7): v6 that plays, and warm-starts the next step from, its highest-Q plan instead of the
-# softmax(Q / 0.3)-weighted mean of its children (with Gauss-Newton the waves centre on its plan, so the temperature
-# now sets only the softmax(Q / tau) targets). On train 00100-00103: 41.51 against v6's 42.46 (v6 with temperature
-# 0.1: 41.77; v7 with it: 41.51 again, the same actions); of the tracking error that the
-# simulator's noise does not explain, 2.80 is left against v6's 3.71 (zoo_results/planning.md). Same rows.
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v6"].replace(choose="q")
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True)
 
 
 def preset(name: str, **changes) -> SearchConfig:
