@@ -13,6 +13,9 @@ cost units per segment:
 - residual: the rest of the planned error's tracking cost, the controller's own error;
 - the fit's coefficients on the innovations 1-4 steps back, and the steer's reaction: the coefficient of a step's
   steer change on the previous step's innovation (the sign flipped: steer per unit of lateral acceleration).
+
+The shares do not add up to the total: the fits leave out the first 10 control steps (the warm-up's transient), and
+the jerk of the planned path is in none of them.
 """
 
 import argparse
@@ -29,7 +32,8 @@ from sb3_agc.zoo.training import parse_params
 
 LAGS = 8  # innovations in the fit of the planned error
 FIT_FROM = CONTROL_START_IDX + 10  # steps the fits use: past the first control steps' warm-up transient
-REACT_LAGS = 4
+REACT_LAGS = 4  # innovations in the fit of the steer's changes
+SHOWN_LAGS = 4  # the planned error's coefficients printed
 
 
 def lagged(x: np.ndarray, steps: np.ndarray, lags: int) -> np.ndarray:
@@ -46,20 +50,21 @@ def fit(features: np.ndarray, y: np.ndarray) -> np.ndarray:
 def shares(target: np.ndarray, lataccel: np.ndarray, expected: np.ndarray, action: np.ndarray) -> dict:
     """The decomposition above from one run's ``[rows, T]`` histories."""
     innovation = lataccel - expected
-    window = slice(CONTROL_START_IDX + 1, COST_END_IDX)
-    floor = (LATACCEL_WEIGHT + JERK_WEIGHT) * np.sum(innovation[:, window] ** 2, axis=1)
+    cost = slice(CONTROL_START_IDX, COST_END_IDX)
+    jerk = slice(CONTROL_START_IDX + 1, COST_END_IDX)  # the first control step has no jerk term
+    floor = LATACCEL_WEIGHT * np.sum(innovation[:, cost] ** 2, axis=1) + JERK_WEIGHT * np.sum(innovation[:, jerk] ** 2, axis=1)
     steps = np.arange(FIT_FROM, COST_END_IDX)
     planned = (target - expected)[:, steps]
     past = lagged(innovation, steps, LAGS)
     coef = fit(past, planned)
     explained = past @ coef[:LAGS]
-    steer = np.arange(FIT_FROM + 10, COST_END_IDX - 1)
+    steer = np.arange(FIT_FROM + 10, COST_END_IDX)
     reaction = fit(lagged(innovation, steer, REACT_LAGS), action[:, steer] - action[:, steer - 1])
     return {
         "floor": float(np.mean(floor)),
         "propagated": float(np.mean(LATACCEL_WEIGHT * np.sum(explained**2, axis=1))),
         "residual": float(np.mean(LATACCEL_WEIGHT * np.sum((planned - explained) ** 2, axis=1))),
-        "lags": coef[:REACT_LAGS],
+        "lags": coef[:SHOWN_LAGS],
         "reaction": float(-reaction[0]),
     }
 

@@ -15,9 +15,9 @@ spec.loader.exec_module(noise_shares)
 
 def test_shares_recover_the_built_in_propagation_and_reaction():
     rng = np.random.default_rng(0)
-    rows, steps = 3, COST_END_IDX + 10
+    rows, steps = 12, COST_END_IDX + 10
     innovation = 0.05 * rng.standard_normal((rows, steps))
-    own = 0.01 * rng.standard_normal((rows, steps))  # the controller's own error, independent of the noise
+    own = 0.005 * rng.standard_normal((rows, steps))  # the controller's own error, independent of the noise
     planned = -0.9 * np.roll(innovation, 1, axis=1) - 0.4 * np.roll(innovation, 2, axis=1) + own
     expected = rng.standard_normal((rows, steps))
     target, lataccel = expected + planned, expected + innovation
@@ -27,7 +27,10 @@ def test_shares_recover_the_built_in_propagation_and_reaction():
     assert abs(s["reaction"] - 0.3) < 1e-9
     window = slice(noise_shares.FIT_FROM, COST_END_IDX)
     built = LATACCEL_WEIGHT * np.sum(own[:, window] ** 2, axis=1).mean()
-    assert abs(s["residual"] - built) < 0.05 * built
+    assert abs(s["residual"] - built) < 0.02 * built
     assert s["propagated"] > 10 * s["residual"]
-    floor = (LATACCEL_WEIGHT + JERK_WEIGHT) * np.sum(innovation[:, 101:COST_END_IDX] ** 2, axis=1).mean()
-    assert abs(s["floor"] - floor) < 1e-9
+    # the official cost's terms: lataccel on every control step from the first (100), jerk from the second
+    floor = LATACCEL_WEIGHT * np.sum(innovation[:, 100:COST_END_IDX] ** 2, axis=1) + JERK_WEIGHT * np.sum(
+        innovation[:, 101:COST_END_IDX] ** 2, axis=1
+    )
+    assert abs(s["floor"] - floor.mean()) < 1e-9
