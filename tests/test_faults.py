@@ -86,6 +86,16 @@ def test_a_run_killed_at_a_random_moment_resumes_from_its_last_checkpoint_with_t
     assert after["model_rows"] == before["model_rows"]  # the budget counts on, the replayed episode once
 
 
+def test_a_checkpoint_resumes_only_with_the_normalisation_it_was_trained_with(tmp_path):
+    first = runner.invoke(app, [*train_args("PPO", tmp_path / "raw", 32, "--save-freq", "16"), "normalize:False"])
+    assert first.exit_code == 0, first.output
+    _, last = max(checkpoints(run_folder(tmp_path / "raw", "PPO")).items())
+    resumed = runner.invoke(app, train_args("PPO", tmp_path / "resumed", 16, "-i", str(last)))  # the config normalises
+    assert resumed.exit_code != 0
+    assert "trained without normalize" in resumed.output + str(resumed.exception)
+    assert not (run_folder(tmp_path / "resumed", "PPO") / "TinyPhysics-v0.zip").exists()
+
+
 def test_sigterm_saves_and_exits_as_ctrl_c_does(tmp_path):
     folder = run_folder(tmp_path, "PPO")
     process = subprocess.Popen([*CLI, *train_args("PPO", tmp_path, 100_000, "--save-freq", "16")], stderr=subprocess.PIPE)

@@ -73,13 +73,18 @@ def restore(model: BaseAlgorithm, path: Path) -> dict[str, Any] | None:
     state = model.__dict__.pop(STATE, None)
     if state is None:
         return None
+    vec = model.get_vec_normalize_env()
+    if "normalization" not in state and vec is not None:
+        raise AGCError(f"{path}: saved before checkpoints kept their normalisation statistics; continue from a final model")
+    if (state.get("normalization") is None) != (vec is None):
+        trained = "with" if vec is None else "without"
+        raise AGCError(f"{path}: it was trained {trained} normalize; resume it with the setting in its run's config.yml")
     if state["replay_buffer"] is not None:
         buffer = Path(path).parent / state["replay_buffer"]
         if not buffer.is_file():
             raise AGCError(f"{path}: its replay buffer {buffer.name} is gone (only the newest checkpoint keeps one)")
         model.load_replay_buffer(buffer)
-    vec = model.get_vec_normalize_env()
-    if state.get("normalization") is not None and vec is not None:
+    if vec is not None:
         for name, value in state["normalization"].items():
             setattr(vec, name, value)
     env = _env(model)
