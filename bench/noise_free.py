@@ -13,18 +13,20 @@ acceleration, not its own (the model's response to this step's steer is about 0 
 later, 0.8 two steps later), so each step's sampling noise lands in the cost as drawn.
 """
 
-import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from sb3_agc.controllers import controller_factory
 from sb3_agc.search import Planner, preset
-from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.batch import BatchSim, step_weights
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import rollout
 from sb3_agc.sim.segments import Segment, SegmentBatch, read_segment
-from sb3_agc.zoo.training import parse_params
+
+sys.path.insert(0, str(Path(__file__).parent))  # the sibling module with the shared options
+from options import planner_parser, resolve  # noqa: E402
 
 
 def costs(model: PhysicsModel, segments: list, method: str, settings: dict, expected: bool) -> dict[str, float]:
@@ -42,16 +44,8 @@ def costs(model: PhysicsModel, segments: list, method: str, settings: dict, expe
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data")
-    parser.add_argument("--model")
-    parser.add_argument("--num-segs", type=int, default=4)
-    parser.add_argument("--method", default="pid")
-    parser.add_argument("--set", action="append", default=[], help="a search setting, key=value")
-    args = parser.parse_args()
-    model = PhysicsModel(resolve_model(args.model))
-    segments = resolve_segments(args.data, args.num_segs)
-    settings = parse_params(args.set, sep="=", what="search setting")
+    args = planner_parser(__doc__, "pid").parse_args()
+    model, segments, settings = resolve(args)
     for plant, expected in (("sampled", False), ("expected-value", True)):
         c = costs(model, segments, args.method, settings, expected)
         print(

@@ -18,17 +18,19 @@ The shares do not add up to the total: the fits leave out the first 10 control s
 the jerk of the planned path is in none of them.
 """
 
-import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
 
-from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.batch import JERK_WEIGHT, LATACCEL_WEIGHT, outcomes
 from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import make_factory
-from sb3_agc.zoo.training import parse_params
+
+sys.path.insert(0, str(Path(__file__).parent))  # the sibling module with the shared options
+from options import planner_parser, resolve  # noqa: E402
 
 LAGS = 8  # innovations in the fit of the planned error
 FIT_FROM = CONTROL_START_IDX + 10  # steps the fits use: past the first control steps' warm-up transient
@@ -85,16 +87,8 @@ def run(model: PhysicsModel, segments: list, method: str, settings: dict) -> tup
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data")
-    parser.add_argument("--model")
-    parser.add_argument("--num-segs", type=int, default=4)
-    parser.add_argument("--method", default="pid")
-    parser.add_argument("--set", action="append", default=[], help="a search setting, key=value")
-    args = parser.parse_args()
-    model = PhysicsModel(resolve_model(args.model))
-    segments = resolve_segments(args.data, args.num_segs)
-    settings = parse_params(args.set, sep="=", what="search setting")
+    args = planner_parser(__doc__, "pid").parse_args()
+    model, segments, settings = resolve(args)
     total, s = run(model, segments, args.method, settings)
     print(
         f"{args.method} {settings or ''} on {len(segments)} segments: total {total:.2f}; floor {s['floor']:.2f}, "

@@ -12,17 +12,18 @@ cost units over the search's steps; biased high by the sampling error of the low
 beside it bounds).
 """
 
-import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from sb3_agc.search import Planner, preset
-from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.batch import BatchSim
-from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import rollout
 from sb3_agc.sim.segments import SegmentBatch, read_segment
-from sb3_agc.zoo.training import parse_params
+
+sys.path.insert(0, str(Path(__file__).parent))  # the sibling module with the shared options
+from options import planner_parser, resolve  # noqa: E402
 
 
 class Probe(Planner):
@@ -66,18 +67,13 @@ class Probe(Planner):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data")
-    parser.add_argument("--model")
-    parser.add_argument("--num-segs", type=int, default=4)
-    parser.add_argument("--method", default="guided-mcts")
+    parser = planner_parser(__doc__, "guided-mcts")
     parser.add_argument("--every", type=int, default=20, help="probe every K-th control step")
     parser.add_argument("--samples", type=int, default=64, help="sampled branches per root child")
-    parser.add_argument("--set", action="append", default=[], help="a search setting, key=value")
     args = parser.parse_args()
-    model = PhysicsModel(resolve_model(args.model))
-    sim = BatchSim(model, SegmentBatch.stack([read_segment(p) for p in resolve_segments(args.data, args.num_segs)]))
-    probe = Probe(sim, preset(args.method, **parse_params(args.set, sep="=", what="search setting")), args.every, args.samples)
+    model, segments, settings = resolve(args)
+    sim = BatchSim(model, SegmentBatch.stack([read_segment(p) for p in segments]))
+    probe = Probe(sim, preset(args.method, **settings), args.every, args.samples)
     rollout(sim, probe)
     records = [r for r in probe.records if len(r[0]) >= 3]
     corr = [np.corrcoef(q, c)[0, 1] for q, c, _ in records]
