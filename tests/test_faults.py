@@ -22,15 +22,16 @@ from sb3_agc.zoo import get_algo
 
 runner = CliRunner()
 CLI = [sys.executable, "-c", "from agc_zoo.main import main; main()"]
-# Steps of each run, and between checkpoints: a few PPO rollouts (2 envs x 8 steps) or AlphaGoControl iterations
-# (2 workers x 4 steps).
-BUDGET = {"AlphaGoControl": (40, 8), "PPO": (64, 16)}
+# Steps of each run, and between checkpoints: a few PPO rollouts (2 envs x 8 steps), AlphaGoControl iterations
+# (2 workers x 4 steps), or SAC updates on a normalised env whose replay buffer the checkpoint carries.
+BUDGET = {"AlphaGoControl": (40, 8), "PPO": (64, 16), "SAC": (64, 16)}
+PARAMS = {**TINY, "SAC": ["n_envs:2", "batch_size:8", "learning_starts:8", "buffer_size:256", "eval_freq:1000"]}
 CHECKPOINT = re.compile(r"rl_model_(\d+)_steps\.zip")
 
 
 def train_args(algo: str, folder: Path, steps: int, *extra: str) -> list[str]:
     small = ["--eval-segs", "2", "--synthetic", "2", "-f", str(folder)]
-    return ["train", algo, "-n", str(steps), *small, *extra, "-params", *TINY[algo]]
+    return ["train", algo, "-n", str(steps), *small, *extra, "-params", *PARAMS[algo]]
 
 
 def run_folder(folder: Path, algo: str) -> Path:
