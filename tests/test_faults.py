@@ -97,6 +97,26 @@ def test_a_checkpoint_resumes_only_with_the_normalisation_it_was_trained_with(tm
     assert not (run_folder(tmp_path / "resumed", "PPO") / "TinyPhysics-v0.zip").exists()
 
 
+def test_a_run_that_normalises_only_its_rewards_checkpoints_resumes_and_continues(tmp_path):
+    rewards_only = "normalize:dict(norm_obs=False, norm_reward=True)"  # configs/PPO-residual.yml's setting
+    full = runner.invoke(app, [*train_args("PPO", tmp_path / "full", 32, "--save-freq", "16"), rewards_only])
+    assert full.exit_code == 0, full.output
+    uninterrupted = run_folder(tmp_path / "full", "PPO")
+    [(at, checkpoint)] = checkpoints(uninterrupted).items()
+    resumed = runner.invoke(app, [*train_args("PPO", tmp_path / "resumed", 32 - at, "-i", str(checkpoint)), rewards_only])
+    assert resumed.exit_code == 0, resumed.output
+    expected = weights("PPO", uninterrupted / "TinyPhysics-v0.zip")
+    got = weights("PPO", run_folder(tmp_path / "resumed", "PPO") / "TinyPhysics-v0.zip")
+    for name in expected:
+        np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
+    final = str(uninterrupted / "TinyPhysics-v0.zip")
+    continued = runner.invoke(app, [*train_args("PPO", tmp_path / "continued", 16, "-i", final), rewards_only])
+    assert continued.exit_code == 0, continued.output
+    both = runner.invoke(app, [*train_args("PPO", tmp_path / "both", 16, "-i", str(checkpoint))])  # the config: both
+    assert both.exit_code != 0
+    assert "trained without norm_obs" in both.output + str(both.exception)
+
+
 def test_sigterm_saves_and_exits_as_ctrl_c_does(tmp_path):
     folder = run_folder(tmp_path, "PPO")
     process = subprocess.Popen([*CLI, *train_args("PPO", tmp_path, 100_000, "--save-freq", "16")], stderr=subprocess.PIPE)

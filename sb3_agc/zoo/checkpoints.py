@@ -31,8 +31,10 @@ def _env(model: BaseAlgorithm):
 
 
 def _statistics(vec: VecNormalize) -> dict[str, Any]:
-    """What a VecNormalize learns as it runs: its running statistics and each env's discounted return so far."""
-    return {"obs_rms": vec.obs_rms, "ret_rms": vec.ret_rms, "returns": vec.returns}
+    """What a VecNormalize learns as it runs: its running statistics and each env's discounted return so far (the
+    observations' statistics only where it normalises them: SB3 keeps none otherwise)."""
+    learnt = {"ret_rms": vec.ret_rms, "returns": vec.returns}
+    return {"obs_rms": vec.obs_rms, **learnt} if vec.norm_obs else learnt
 
 
 def save_checkpoint(model: BaseAlgorithm, path: Path, budget: dict[str, Any], replay_buffer: str | None = None) -> None:
@@ -79,6 +81,9 @@ def restore(model: BaseAlgorithm, path: Path) -> dict[str, Any] | None:
     if (state.get("normalization") is None) != (vec is None):
         trained = "with" if vec is None else "without"
         raise AGCError(f"{path}: it was trained {trained} normalize; resume it with the setting in its run's config.yml")
+    if vec is not None and set(state["normalization"]) != set(_statistics(vec)):
+        observations = "without" if vec.norm_obs else "with"
+        raise AGCError(f"{path}: it was trained {observations} norm_obs; resume it with the setting in its run's config.yml")
     if state["replay_buffer"] is not None:
         buffer = Path(path).parent / state["replay_buffer"]
         if not buffer.is_file():

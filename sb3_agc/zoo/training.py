@@ -294,7 +294,9 @@ class Run:
             env = normalized(env, self.normalization)
             saved = saved_normalization(self.trained_agent) if self.trained_agent is not None else None
             if saved is not None:  # a continued run goes on with its statistics, as rl-zoo3's -i does
-                env.obs_rms, env.ret_rms = saved.obs_rms, saved.ret_rms
+                env.ret_rms = saved.ret_rms
+                if saved.norm_obs:  # SB3 keeps no observation statistics where it does not normalise them
+                    env.obs_rms = saved.obs_rms
         if self.trained_agent is not None:
             self.model = self._load(env, {k: v for k, v in self.kwargs.items() if k != "policy_kwargs"})
         else:
