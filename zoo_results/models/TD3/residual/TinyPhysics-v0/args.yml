@@ -3,15 +3,14 @@ conf_file: TD3-residual
 data: /work/shared/data/train
 eval_data: /work/shared/data/eval
 eval_segs: 100
-interrupted_at: 1103616
 max_model_rows: 1851920
-model_rows: 1325056
+model_rows: 1848480
 n_timesteps: 1540000
-params:
-- pid_anchor:2.5
+params: []
 save_freq: 200000
 seed: 0
+stopped_at_budget: false
 synthetic: 0
-total_timesteps: 1103616
+total_timesteps: 1540000
 trained_agent: null
-wall_s: 3477.483459700001
+wall_s: 4767.7657848769995
