@@ -40,12 +40,14 @@ METHODS = [
     "guided-mcts-v3",
     "guided-mcts-v4",
     "guided-mcts-v5",
+    "guided-mcts-v6",
     "guided-mcts",
     "ablation-no-sampling",
     "ablation-no-rollouts",
 ]
-SWEEP = {
-    "warmup_offset": [False],
+SWEEP = {  # the default's two changes from v6, each reverted alone
+    "simulations": [32],
+    "variance_cost": [20.0],
 }
 
 

@@ -159,6 +159,7 @@ def test_settings_are_checked():
         "guided-mcts-v3",
         "guided-mcts-v4",
         "guided-mcts-v5",
+        "guided-mcts-v6",
         "mcts",
         "ablation-no-sampling",
         "ablation-no-rollouts",

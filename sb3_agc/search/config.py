@@ -239,13 +239,17 @@ PRESETS["guided-mcts-v4"] = PRESETS["guided-mcts-v3"].replace(nearest_tokens=Tru
 # 4 training segments (estimator fitted on 00104-00399): 42.78 against v4's 49.75; with the logged steers themselves
 # (an oracle no controller has) 41.12. On the first 20 evaluation segments: 39.19, 0.534 of the PID (v4 0.689).
 PRESETS["guided-mcts-v5"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True)
-# The measured default (v6): v5 whose warm-up estimates are shifted by the posterior mean of their common error, given
+# v6: v5 whose warm-up estimates are shifted by the posterior mean of their common error, given
 # the lateral accelerations the simulator has returned since the first control step (sb3_agc.sim.warmup.refine; its
 # prior sd from held-out training segments). On training segments 00100-00109 with an estimator fitted on 00200-00399
 # only: 46.02 against v5's 46.44 (the five segments whose estimate is off by more than 0.055 in steer gain 1.0-1.8
 # each, the other five lose 0.2-1.1); on eval 00000-00009 33.30 against 33.58, where the logged steers (an oracle)
 # give 31.32: the offset is identified about five control steps in, after the first steps have already played it.
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True)
+PRESETS["guided-mcts-v6"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True)
+# The measured default (v7): v6 with twice the simulations (eight waves of 8, about 770 model rows per control step and
+# segment) and half the variance penalty (10). On training segments 00100-00103 (PID 78.31, seed 0): 41.18 against
+# v6's 42.46; variance 10 alone 41.60 (variance 5: 41.66, 40: 44.15), 64 simulations alone 42.15.
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v6"].replace(simulations=64, variance_cost=10.0)
 
 
 def preset(name: str, **changes) -> SearchConfig:
