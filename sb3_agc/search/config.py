@@ -248,7 +248,8 @@ PRESETS["guided-mcts-v5"] = PRESETS["guided-mcts-v4"].replace(warmup_steers=True
 PRESETS["guided-mcts-v6"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True)
 # The measured default (v7): v6 with twice the simulations (eight waves of 8, about 770 model rows per control step and
 # segment) and half the variance penalty (10). On training segments 00100-00103 (PID 78.31, seed 0): 41.18 against
-# v6's 42.46; variance 10 alone 41.60 (variance 5: 41.66, 40: 44.15), 64 simulations alone 42.15.
+# v6's 42.46; at 32 simulations variance 10 gives 41.60 (5: 41.66, 40: 44.15), at variance 20 64 simulations give
+# 42.15. On the first 20 evaluation segments: 37.87, 0.516 of the PID (v6 38.99, 0.531).
 PRESETS["guided-mcts"] = PRESETS["guided-mcts-v6"].replace(simulations=64, variance_cost=10.0)
 
 
