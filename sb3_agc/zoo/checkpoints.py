@@ -30,11 +30,15 @@ def _env(model: BaseAlgorithm):
     return env.unwrapped if env is not None and hasattr(env.unwrapped, "snapshot") else None
 
 
+def running_statistics(vec: VecNormalize) -> dict[str, Any]:
+    """A VecNormalize's running statistics, which a continued run goes on with (the observations' only where it
+    normalises them: SB3 keeps none otherwise)."""
+    return {"obs_rms": vec.obs_rms, "ret_rms": vec.ret_rms} if vec.norm_obs else {"ret_rms": vec.ret_rms}
+
+
 def _statistics(vec: VecNormalize) -> dict[str, Any]:
-    """What a VecNormalize learns as it runs: its running statistics and each env's discounted return so far (the
-    observations' statistics only where it normalises them: SB3 keeps none otherwise)."""
-    learnt = {"ret_rms": vec.ret_rms, "returns": vec.returns}
-    return {"obs_rms": vec.obs_rms, **learnt} if vec.norm_obs else learnt
+    """What a VecNormalize learns as it runs: its running statistics and each env's discounted return so far."""
+    return {**running_statistics(vec), "returns": vec.returns}
 
 
 def save_checkpoint(model: BaseAlgorithm, path: Path, budget: dict[str, Any], replay_buffer: str | None = None) -> None:

@@ -38,7 +38,7 @@ from sb3_agc.zoo.baselines import (
     save_normalization,
     saved_normalization,
 )
-from sb3_agc.zoo.checkpoints import Checkpoints, restore
+from sb3_agc.zoo.checkpoints import Checkpoints, restore, running_statistics
 from sb3_agc.zoo.evaluation import load_saved, training_record
 from sb3_agc.zoo.registry import canonical, check_hyperparameters, get_algo, hyperparameters
 
@@ -294,9 +294,8 @@ class Run:
             env = normalized(env, self.normalization)
             saved = saved_normalization(self.trained_agent) if self.trained_agent is not None else None
             if saved is not None:  # a continued run goes on with its statistics, as rl-zoo3's -i does
-                env.ret_rms = saved.ret_rms
-                if saved.norm_obs:  # SB3 keeps no observation statistics where it does not normalise them
-                    env.obs_rms = saved.obs_rms
+                for name, value in running_statistics(saved).items():
+                    setattr(env, name, value)
         if self.trained_agent is not None:
             self.model = self._load(env, {k: v for k, v in self.kwargs.items() if k != "policy_kwargs"})
         else:
