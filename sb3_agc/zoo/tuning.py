@@ -21,15 +21,18 @@ import numpy as np
 import optuna
 import yaml
 
-from sb3_agc.envs import ENV_ID
+from sb3_agc.envs import ENV_ID, EPISODE_STEPS
 from sb3_agc.errors import AGCError
 from sb3_agc.files import atomic_write
+from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.zoo.evaluation import policy_results
 from sb3_agc.zoo.registry import canonical
 from sb3_agc.zoo.training import Run
 
 GAMMAS = [0.9, 0.95, 0.98, 0.99]
+# model rows per training env step: an episode's steps plus the warm-up its reset simulates (480 rows per 400 steps)
+ROWS_PER_STEP = (EPISODE_STEPS + CONTROL_START_IDX - CONTEXT_LENGTH) / EPISODE_STEPS
 
 
 def shared_space(trial: optuna.Trial) -> dict[str, Any]:
@@ -93,6 +96,12 @@ class Tuning:
         self.algo = canonical(self.algo)
         if self.algo not in SPACES:
             raise AGCError(f"agc-zoo tune searches {', '.join(SPACES)}, not {self.algo}")
+        held = int(self.hyperparams.get("actor_warmup") or 0) * ROWS_PER_STEP  # rows before the actor may move
+        if self.max_model_rows <= held:  # every trial would score the held actor, the PID, whatever its values
+            raise AGCError(
+                f"--max-model-rows {self.max_model_rows} ends every trial before its actor is freed (actor_warmup "
+                f"{self.hyperparams['actor_warmup']} env steps, about {held:,.0f} rows): give the trials more rows"
+            )
 
     def study(self) -> optuna.Study:
         """The study in ``folder/study.db``: created, or loaded to go on. The sampler's seed counts the trials the
