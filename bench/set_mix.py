@@ -45,6 +45,17 @@ def read_costs(path: Path) -> dict[str, float]:
         raise AGCError(f"{path}: not a results file written by agc-zoo eval ({error})") from None
 
 
+def parse_edges(text: str) -> np.ndarray:
+    """The PID cost bounds between strata, from ``50,80,120``: increasing positive numbers."""
+    try:
+        edges = np.array([float(e) for e in text.split(",")])
+    except ValueError:
+        raise AGCError(f"--edges must be numbers separated by commas, not {text!r}") from None
+    if not (edges > 0).all() or (np.diff(edges) <= 0).any():
+        raise AGCError(f"--edges must be positive and increasing, not {text!r}")
+    return edges
+
+
 def pid_costs(model: PhysicsModel, files: list[Path]) -> dict[str, float]:
     return {r["name"]: r["total_cost"] for r in evaluate(model, files, controller_factory("pid"))}
 
@@ -74,7 +85,7 @@ def main() -> None:
     args = parser.parse_args()
     console = Console()
     try:
-        edges = np.array([float(e) for e in args.edges.split(",")])
+        edges = parse_edges(args.edges)
         measured: dict[str, float] = {}
         for path in args.results:
             measured.update(read_costs(path))

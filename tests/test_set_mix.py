@@ -41,3 +41,10 @@ def test_read_costs_reads_jsonl_and_json(tmp_path):
     bad.write_text(json.dumps({"controller": "pid"}))
     with pytest.raises(AGCError, match="not a results file"):
         set_mix.read_costs(bad)
+
+
+@pytest.mark.parametrize("text", ["80,50", "0,50", "50,x", ""])
+def test_bad_edges_are_refused(text):
+    with pytest.raises(AGCError, match="--edges"):
+        set_mix.parse_edges(text)
+    assert set_mix.parse_edges("50,80.5").tolist() == [50.0, 80.5]
