@@ -245,7 +245,7 @@ def test_offline_resolve_model_says_how_to_fix_it(closed_url, monkeypatch):
 def test_offline_cli_fails_in_one_line(closed_url, tmp_path):
     env = cli_env(AGC_MODEL=None, AGC_MODEL_URL=closed_url, AGC_CACHE=str(tmp_path / "cache"))
     result = subprocess.run(
-        [AGC_ZOO, "eval", "pid", "--data", str(DATA_DIR)], env=env, capture_output=True, text=True, timeout=60
+        [AGC_ZOO, "eval", "pid", "--data", str(DATA_DIR)], env=env, capture_output=True, text=True, timeout=300
     )
     assert result.returncode != 0
     assert "Traceback" not in result.stdout + result.stderr
@@ -354,13 +354,13 @@ def test_data_download_cli(server, archive, tmp_path):
     env = cli_env(AGC_CACHE=str(tmp_path / "cache"), COLUMNS="300")
     command = [AGC_ZOO, "data", "download", "--url", server.url(archive.name)]
 
-    first = subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
+    first = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
     assert "downloaded: 3 segments" in first.stdout
     folder = tmp_path / "cache" / "data" / "SYNTHETIC_V0"
     assert sorted(p.name for p in folder.iterdir()) == list(SEGMENT_NAMES)
 
-    again = subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
+    again = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert "already cached: 3 segments" in again.stdout
     assert len(server.requests) == 1

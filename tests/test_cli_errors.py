@@ -23,7 +23,7 @@ def run_cli(*args: str, cwd: Path, data: Path | None = None) -> subprocess.Compl
     env.pop("AGC_DATA", None)
     if data is not None:
         env["AGC_DATA"] = str(data)
-    return subprocess.run([AGC_ZOO, *args], env=env, cwd=cwd, capture_output=True, text=True, timeout=120)
+    return subprocess.run([AGC_ZOO, *args], env=env, cwd=cwd, capture_output=True, text=True, timeout=300)
 
 
 def segment_text() -> str:

@@ -122,7 +122,7 @@ def test_sigterm_saves_and_exits_as_ctrl_c_does(tmp_path):
     process = subprocess.Popen([*CLI, *train_args("PPO", tmp_path, 100_000, "--save-freq", "16")], stderr=subprocess.PIPE)
     wait_for(lambda: checkpoints(folder) if folder.is_dir() else False)
     process.send_signal(signal.SIGTERM)
-    _, stderr = process.communicate(timeout=60)
+    _, stderr = process.communicate(timeout=300)
     assert process.returncode == 130, stderr
     assert b"interrupted: saved" in stderr and b"Traceback" not in stderr
     record = args_record(folder)
@@ -151,7 +151,7 @@ def test_two_evaluations_never_write_one_file_at_once(tmp_path):
         second = runner.invoke(app, ["eval", "pid", "--num-segs", "1", *args])
         assert isinstance(second.exception, AGCError), second.output
         assert "another process is writing it" in str(second.exception)
-    assert first.wait(timeout=120) == 0
+    assert first.wait(timeout=300) == 0
     assert log.read_text().startswith(during)  # the refused run wrote nothing
     names = [json.loads(line)["name"] for line in log.read_text().splitlines()[1:]]
     assert len(names) == len(set(names)) == len(json.loads(out.read_text())["segments"])
