@@ -98,9 +98,9 @@ def main() -> None:
     except (AGCError, ValueError, OSError) as error:
         raise SystemExit(f"error: {error}") from None
     names = sorted(measured)
-    pid = pid_costs(model, [files[n] for n in names])
+    pid = pid_costs(model, list(({f.name: f for f in target} | {n: files[n] for n in names}).values()))  # each once
     pid_m, ctrl = np.array([pid[n] for n in names]), np.array([measured[n] for n in names])
-    pid_t = np.array(list(pid_costs(model, target).values()))
+    pid_t = np.array([pid[f.name] for f in target])
     strata_m, strata_t = stratum_of(pid_m, edges), stratum_of(pid_t, edges)
     sums_t = np.bincount(strata_t, weights=pid_t, minlength=len(edges) + 1)
     empty = [s for s in range(len(edges) + 1) if sums_t[s] > 0 and not (strata_m == s).any()]
