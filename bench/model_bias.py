@@ -30,12 +30,13 @@ def bias_stats(expected: np.ndarray, sampled: np.ndarray) -> dict[str, np.ndarra
     """
     diff = sampled.mean(axis=2) - expected
     rms = np.sqrt(np.mean(diff**2, axis=0))
-    se = np.sqrt(np.mean(sampled.var(axis=2, ddof=1), axis=0) / sampled.shape[2])
+    spread = np.sqrt(np.mean(sampled.var(axis=2, ddof=1), axis=0))
+    se = spread / np.sqrt(sampled.shape[2])
     return {
         "mean": diff.mean(axis=0),
         "rms": rms,
         "se": se,
-        "spread": np.sqrt(np.mean(sampled.var(axis=2, ddof=1), axis=0)),
+        "spread": spread,
         "bias": np.sqrt(np.maximum(rms**2 - se**2, 0.0)),
     }
 
@@ -43,7 +44,7 @@ def bias_stats(expected: np.ndarray, sampled: np.ndarray) -> dict[str, np.ndarra
 def probe(task: ControlTask, horizon: int, samples: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """The expected-value paths ``[rows, horizon]`` and sampled paths ``[rows, horizon, samples]`` from ``task``'s state."""
     rows = np.arange(len(task))
-    mean = task.branch(rows, rng, True, None, True)
+    mean = task.branch(rows, rng, expected=True, nearest=True)
     actions, expected = [], []
     for _ in range(horizon):
         actions.append(mean.expert_action())
@@ -64,6 +65,8 @@ def main() -> None:
     parser.add_argument("--horizon", type=int, default=12)
     parser.add_argument("--samples", type=int, default=64)
     args = parser.parse_args()
+    if args.method != "pid" or args.set:
+        sys.exit("model_bias: it probes the PID's closed loop; --method and --set do not apply")
     if args.every < 1 or args.horizon < 1 or args.samples < 2:
         sys.exit("model_bias: --every and --horizon must be at least 1 and --samples at least 2")
     model, segments, _ = resolve(args)
