@@ -16,7 +16,7 @@ import numpy as np
 
 from sb3_agc.envs.task import ControlTask
 from sb3_agc.sim.constants import COST_END_IDX
-from sb3_agc.sim.segments import read_segment
+from sb3_agc.sim.segments import as_segment
 
 sys.path.insert(0, str(Path(__file__).parent))  # the sibling module with the shared options
 from options import planner_parser, resolve  # noqa: E402
@@ -70,7 +70,7 @@ def main() -> None:
     if args.every < 1 or args.horizon < 1 or args.samples < 2:
         sys.exit("model_bias: --every and --horizon must be at least 1 and --samples at least 2")
     model, segments, _ = resolve(args)
-    task = ControlTask.start(model, [read_segment(s) if isinstance(s, Path) else s for s in segments])
+    task = ControlTask.start(model, [as_segment(s) for s in segments])
     rng = np.random.default_rng(0)
     expected, sampled = [], []
     start = task.sim.t

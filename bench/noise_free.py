@@ -23,14 +23,14 @@ from sb3_agc.search import Planner, preset
 from sb3_agc.sim.batch import BatchSim, step_weights
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import rollout
-from sb3_agc.sim.segments import Segment, SegmentBatch, read_segment
+from sb3_agc.sim.segments import SegmentBatch, as_segment
 
 sys.path.insert(0, str(Path(__file__).parent))  # the sibling module with the shared options
 from options import planner_parser, resolve  # noqa: E402
 
 
 def costs(model: PhysicsModel, segments: list, method: str, settings: dict, expected: bool) -> dict[str, float]:
-    sim = BatchSim(model, SegmentBatch.stack([s if isinstance(s, Segment) else read_segment(s) for s in segments]))
+    sim = BatchSim(model, SegmentBatch.stack([as_segment(s) for s in segments]))
     sim.expected = expected
     controller = controller_factory("pid")(sim) if method == "pid" else Planner(sim, preset(method, **settings))
     floor = np.zeros(len(sim))

@@ -12,7 +12,7 @@ from sb3_agc import ENV_ID
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.segments import Segment, read_segment
+from sb3_agc.sim.segments import Segment, as_segment
 from sb3_agc.zoo.evaluation import make_factory
 from sb3_agc.zoo.plots import learning_curves, parse_levels, trajectories
 
@@ -51,5 +51,5 @@ def trajectories_command(
     if segment is not None and segment not in names:
         raise AGCError(f"segment {segment!r} is not in the data")
     source = sources[names.index(segment) if segment else 0]
-    chosen = source if isinstance(source, Segment) else read_segment(source)
+    chosen = as_segment(source)
     console.print(f"wrote {trajectories(physics, chosen, factories, out)}")

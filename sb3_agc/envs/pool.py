@@ -7,7 +7,7 @@ import numpy as np
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.segments import Segment, read_segment
+from sb3_agc.sim.segments import Segment, as_segment
 
 
 class SegmentPool:
@@ -38,7 +38,7 @@ class SegmentPool:
     def get(self, index: int) -> Segment:
         if index not in self._loaded:
             source = self.sources[index]
-            self._loaded[index] = source if isinstance(source, Segment) else read_segment(source)
+            self._loaded[index] = as_segment(source)
         return self._loaded[index]
 
     def sample(self, rng: np.random.Generator, n: int) -> list[Segment]:

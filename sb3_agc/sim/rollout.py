@@ -9,7 +9,7 @@ import numpy as np
 from sb3_agc.sim.batch import BatchSim, FuturePlan, State
 from sb3_agc.sim.constants import COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
-from sb3_agc.sim.segments import Segment, SegmentBatch, read_segment
+from sb3_agc.sim.segments import Segment, SegmentBatch, as_segment
 
 
 class BatchController(Protocol):
@@ -59,7 +59,7 @@ def evaluate(
     """
     results: list[dict] = []
     for chunk in batches(list(segments), batch_size):
-        loaded = [s if isinstance(s, Segment) else read_segment(s) for s in chunk]
+        loaded = [as_segment(s) for s in chunk]
         sim = BatchSim(model, SegmentBatch.stack(loaded))
         costs = rollout(sim, make_controller(sim), on_step=on_step).costs()
         done = [{"name": s.name, **{k: float(v[i]) for k, v in costs.items()}} for i, s in enumerate(loaded)]

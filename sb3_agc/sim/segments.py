@@ -116,6 +116,11 @@ def read_segment(path: str | Path) -> Segment:
     return Segment.from_columns(path.name, *columns)
 
 
+def as_segment(source: "str | Path | Segment") -> Segment:
+    """A segment as given, or read from its CSV (the entries of :func:`~sb3_agc.sim.assets.resolve_segments`)."""
+    return source if isinstance(source, Segment) else read_segment(source)
+
+
 def list_segments(folder: str | Path) -> list[Path]:
     """The segment CSVs of a folder, sorted by name as the official evaluation sorts them."""
     folder = Path(folder)
