@@ -50,7 +50,8 @@ def fit(features: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def shares(target: np.ndarray, lataccel: np.ndarray, expected: np.ndarray, action: np.ndarray) -> dict:
-    """The decomposition above from one run's ``[rows, T]`` histories."""
+    """The decomposition above from one run's ``[rows, T]`` histories: each row's floor, propagated and residual
+    share (``[rows]``; the fits are over all rows), the planned error's lags and the steer's reaction."""
     innovation = lataccel - expected
     cost = slice(CONTROL_START_IDX, COST_END_IDX)
     jerk = slice(CONTROL_START_IDX + 1, COST_END_IDX)  # the first control step has no jerk term
@@ -63,16 +64,16 @@ def shares(target: np.ndarray, lataccel: np.ndarray, expected: np.ndarray, actio
     steer = np.arange(FIT_FROM + 10, COST_END_IDX)
     reaction = fit(lagged(innovation, steer, REACT_LAGS), action[:, steer] - action[:, steer - 1])
     return {
-        "floor": float(np.mean(floor)),
-        "propagated": float(np.mean(LATACCEL_WEIGHT * np.sum(explained**2, axis=1))),
-        "residual": float(np.mean(LATACCEL_WEIGHT * np.sum((planned - explained) ** 2, axis=1))),
+        "floor": floor,
+        "propagated": LATACCEL_WEIGHT * np.sum(explained**2, axis=1),
+        "residual": LATACCEL_WEIGHT * np.sum((planned - explained) ** 2, axis=1),
         "lags": coef[:SHOWN_LAGS],
         "reaction": float(-reaction[0]),
     }
 
 
-def run(model: PhysicsModel, segments: list, method: str, settings: dict) -> tuple[float, dict]:
-    """The controller's mean total cost on ``segments`` (one batch) and its :func:`shares`."""
+def run(model: PhysicsModel, segments: list, method: str, settings: dict) -> tuple[list[dict], dict]:
+    """The controller's per-segment results on ``segments`` (one batch) and its :func:`shares`."""
     kept: dict[str, np.ndarray] = {}
 
     def on_batch(_, sim) -> None:  # each step's expectation from its own realised context
@@ -83,16 +84,19 @@ def run(model: PhysicsModel, segments: list, method: str, settings: dict) -> tup
         kept.update(target=sim.data.target[sim.seg], lataccel=sim.lataccel, expected=expected, action=sim.action)
 
     results = evaluate(model, segments, make_factory(method, settings or None), len(segments), on_batch)
-    return float(np.mean([r["total_cost"] for r in results])), shares(**kept)
+    return results, shares(**kept)
 
 
 def main() -> None:
     args = planner_parser(__doc__, "pid").parse_args()
     model, segments, settings = resolve(args)
-    total, s = run(model, segments, args.method, settings)
+    results, s = run(model, segments, args.method, settings)
+    total, floor, propagated, residual = (
+        np.mean(x) for x in ([r["total_cost"] for r in results], s["floor"], s["propagated"], s["residual"])
+    )
     print(
-        f"{args.method} {settings or ''} on {len(segments)} segments: total {total:.2f}; floor {s['floor']:.2f}, "
-        f"propagated {s['propagated']:.2f}, residual {s['residual']:.2f}; planned error on the innovations 1-4 steps "
+        f"{args.method} {settings or ''} on {len(segments)} segments: total {total:.2f}; floor {floor:.2f}, "
+        f"propagated {propagated:.2f}, residual {residual:.2f}; planned error on the innovations 1-4 steps "
         f"back {np.round(s['lags'], 2).tolist()}; steer reaction {s['reaction']:.2f} per unit innovation"
     )
 

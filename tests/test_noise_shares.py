@@ -27,10 +27,10 @@ def test_shares_recover_the_built_in_propagation_and_reaction():
     assert abs(s["reaction"] - 0.3) < 1e-9
     window = slice(noise_shares.FIT_FROM, COST_END_IDX)
     built = LATACCEL_WEIGHT * np.sum(own[:, window] ** 2, axis=1).mean()
-    assert abs(s["residual"] - built) < 0.02 * built
-    assert s["propagated"] > 10 * s["residual"]
+    assert abs(s["residual"].mean() - built) < 0.02 * built
+    assert np.all(s["propagated"] > 10 * s["residual"])
     # the official cost's terms: lataccel on every control step from the first (100), jerk from the second
     floor = LATACCEL_WEIGHT * np.sum(innovation[:, 100:COST_END_IDX] ** 2, axis=1) + JERK_WEIGHT * np.sum(
         innovation[:, 101:COST_END_IDX] ** 2, axis=1
     )
-    assert abs(s["floor"] - floor.mean()) < 1e-9
+    assert np.allclose(s["floor"], floor, rtol=0, atol=1e-9)
