@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from agc_zoo.evaluate import COSTS, DataOption, ModelOption
+from agc_zoo.evaluate import COSTS, BatchSizeOption, DataOption, EntriesArgument, ModelOption, NumSegsOption
 from agc_zoo.output import check_writable, console, progress_bar
 from sb3_agc import ENV_ID
 from sb3_agc.errors import AGCError
@@ -69,15 +69,12 @@ def saved_results(path: str, segments: list, identity: dict[str, str]) -> tuple[
 
 
 def compare_command(
-    entries: Annotated[
-        list[str],
-        typer.Argument(help="Controllers, search presets, trained .zip models, and agc-zoo eval --json files (reused)."),
-    ],
+    entries: EntriesArgument,
     data: DataOption = None,
     model: ModelOption = None,
-    num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Use the first N segments.")] = None,
+    num_segs: NumSegsOption = None,
     out: Annotated[Path, typer.Option(help="Writes OUT.md and OUT.csv.")] = Path("zoo_results/compare"),
-    batch_size: Annotated[int, typer.Option(min=1, help="Segments simulated at once.")] = 256,
+    batch_size: BatchSizeOption = 256,
 ) -> None:
     """Evaluate every entry on the same segments and write one markdown and CSV table."""
     md, table_csv = out.with_suffix(".md"), out.with_suffix(".csv")

@@ -32,6 +32,11 @@ DataOption = Annotated[
 ModelOption = Annotated[
     Path | None, typer.Option("--model", help="tinyphysics.onnx (default: AGC_MODEL, the cache, or a download).")
 ]
+NumSegsOption = Annotated[int | None, typer.Option("--num-segs", min=1, help="Use the first N segments.")]
+BatchSizeOption = Annotated[int, typer.Option(min=1, help="Segments simulated at once.")]
+EntriesArgument = Annotated[
+    list[str], typer.Argument(help="Controllers, search presets, trained .zip models, and agc-zoo eval --json files (reused).")
+]
 
 
 CONTROLLER_HELP = f"{', '.join(BUILTIN)}, a challenge controller .py, a search ({', '.join(PRESETS)}), or a trained .zip."
@@ -41,9 +46,9 @@ def eval_command(
     controller: Annotated[str, typer.Argument(help=CONTROLLER_HELP)],
     data: DataOption = None,
     model: ModelOption = None,
-    num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Evaluate the first N segments.")] = None,
+    num_segs: NumSegsOption = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write per-segment costs and stats to this file.")] = None,
-    batch_size: Annotated[int, typer.Option(min=1, help="Segments simulated at once.")] = 256,
+    batch_size: BatchSizeOption = 256,
     depth: Annotated[int | None, typer.Option(help="Search: tree depth.")] = None,
     sims: Annotated[int | None, typer.Option(help="Search: simulations per control step.")] = None,
     sigma: Annotated[float | None, typer.Option(help="Search: std of the Gaussian action proposals.")] = None,

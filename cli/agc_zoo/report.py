@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from agc_zoo.compare import label_of, saved_results
-from agc_zoo.evaluate import DataOption, ModelOption
+from agc_zoo.evaluate import BatchSizeOption, DataOption, EntriesArgument, ModelOption, NumSegsOption
 from agc_zoo.output import check_writable, console, progress_bar
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model, resolve_segments
@@ -22,16 +22,13 @@ from sb3_agc.zoo.results import data_identity
 
 
 def report_command(
-    entries: Annotated[
-        list[str],
-        typer.Argument(help="Controllers, search presets, trained .zip models, and agc-zoo eval --json files (reused)."),
-    ],
+    entries: EntriesArgument,
     data: DataOption = None,
     model: ModelOption = None,
-    num_segs: Annotated[int | None, typer.Option("--num-segs", min=1, help="Use the first N segments.")] = None,
+    num_segs: NumSegsOption = None,
     samples: Annotated[int, typer.Option(min=0, help="Segments shown as sample trajectories.")] = 3,
     out: Annotated[Path, typer.Option(help="HTML file to write.")] = Path("report.html"),
-    batch_size: Annotated[int, typer.Option(min=1, help="Segments simulated at once.")] = 256,
+    batch_size: BatchSizeOption = 256,
 ) -> None:
     """Evaluate every entry on the same segments and write a self-contained HTML report (an eval --json file's
     costs are reused; it has no trajectories to show)."""
