@@ -78,8 +78,8 @@ def main() -> None:
             if missing:
                 raise AGCError(f"{path}: segment {missing[0]} is not among the --data segments")
         pid, shares = run(PhysicsModel(resolve_model(args.model)), segments, "pid", {})
-    except AGCError as error:
-        sys.exit(f"error: {error}")
+    except (AGCError, OSError) as error:
+        sys.exit(f"cost_bound: {error}")
     floor = np.array([target_floor(as_segment(s).target)[0] for s in segments])
     noise = shares["floor"] + shares["propagated"]
     pid_total = np.array([r["total_cost"] for r in pid])
