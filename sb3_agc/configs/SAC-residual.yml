@@ -4,7 +4,11 @@
 # them. learning_starts is 0: the buffer fills with the policy's (the PID's, with its small noise) actions rather than
 # uniform random ones. actor_warmup holds the actor for the first 200,000 env steps while the critic learns from its
 # transitions (TD3's head start left the PID at once without it). One gradient step per 16 env steps, which this
-# machine affords at the quickstart's budget (1.85 M rows in about an hour). The rest is configs/SAC.yml, untuned.
+# machine affords at the quickstart's budget (1.85 M rows in about an hour). learning_rate, gamma and tau are the best of
+# a short Optuna search on training segments only (zoo_results/tuning/SAC-residual/: `agc-zoo tune SAC -c SAC-residual
+# --data ../shared/data/train --n-trials 8 --max-model-rows 480000`, seed 0, sessions 16-19; trial 5, 80.85 on train
+# 00100-00115 against the PID's 75.74 there: no trial got below the PID); before it they were lr 3e-4, gamma 0.99 and
+# tau 0.005 (the models/SAC/residual/ row, session 11). The rest is configs/SAC.yml.
 # pid_anchor 2.5 (TD3+BC's alpha, the PID as the behaviour) keeps the released actor near the PID: without it (session
 # 10) the actor followed its critic's extrapolated gradient to the steer limits (5,140 and 95,448 on the eval set).
 # Budget: about 1.2 model rows per env step, so the 1.54 M steps here are about the quickstart AlphaGoControl's
@@ -16,12 +20,12 @@ TinyPhysics-v0:
   normalize: "dict(norm_obs=False, norm_reward=True)"
   n_envs: 16
   eval_freq: 100000
-  learning_rate: 0.0003
+  learning_rate: 2.78e-05
   buffer_size: 100000
   learning_starts: 0
   batch_size: 256
-  tau: 0.005
-  gamma: 0.99
+  tau: 0.001
+  gamma: 0.98
   train_freq: 1
   gradient_steps: 1
   actor_warmup: 200000

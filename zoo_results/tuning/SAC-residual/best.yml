@@ -1,5 +1,5 @@
 # Tuned by: agc-zoo tune SAC -c SAC-residual --data ../shared/data/train --n-trials 8 --max-model-rows 480000 --out zoo_results/tuning/SAC-residual
-# 7 finished trials (TPE, seed 0), each trained within 480,000 model rows
+# 8 finished trials (TPE, seed 0), each trained within 480,000 model rows
 # on 284 training segments and scored on 16 held-back training segments; best: trial 5,
 # total cost 80.85 there. Machine: x86_64, 2 cores.
 TinyPhysics-v0:
