@@ -70,9 +70,9 @@ def main() -> None:
     parser.add_argument("--results", action="append", default=[], type=Path)
     args = parser.parse_args()
     try:
-        segments = resolve_segments(args.data, args.num_segs)
+        segments = [as_segment(s) for s in resolve_segments(args.data, args.num_segs)]  # each file read once
         files = {path: read_costs(path) for path in args.results}
-        names = [as_segment(s).name for s in segments]
+        names = [s.name for s in segments]
         for path, costs in files.items():
             missing = sorted(set(costs) - set(names))
             if missing:
@@ -80,7 +80,7 @@ def main() -> None:
         pid, shares = run(PhysicsModel(resolve_model(args.model)), segments, "pid", {})
     except (AGCError, OSError) as error:
         sys.exit(f"cost_bound: {error}")
-    floor = np.array([target_floor(as_segment(s).target)[0] for s in segments])
+    floor = np.array([target_floor(s.target)[0] for s in segments])
     noise = shares["floor"] + shares["propagated"]
     pid_total = np.array([r["total_cost"] for r in pid])
     print(
