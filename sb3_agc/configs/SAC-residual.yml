@@ -8,7 +8,8 @@
 # a short Optuna search on training segments only (zoo_results/tuning/SAC-residual/: `agc-zoo tune SAC -c SAC-residual
 # --data ../shared/data/train --n-trials 8 --max-model-rows 480000`, seed 0, sessions 16-19; trial 5, 80.85 on train
 # 00100-00115 against the PID's 75.74 there: no trial got below the PID); before it they were lr 3e-4, gamma 0.99 and
-# tau 0.005 (the models/SAC/residual/ row, session 11). The rest is configs/SAC.yml.
+# tau 0.005 (session 11's row, now models/SAC/residual/untuned/: 97.84 on the eval set); with these values the
+# models/SAC/residual/ row (session 20) scores 92.76 there. The rest is configs/SAC.yml.
 # pid_anchor 2.5 (TD3+BC's alpha, the PID as the behaviour) keeps the released actor near the PID: without it (session
 # 10) the actor followed its critic's extrapolated gradient to the steer limits (5,140 and 95,448 on the eval set).
 # Budget: about 1.2 model rows per env step, so the 1.54 M steps here are about the quickstart AlphaGoControl's
