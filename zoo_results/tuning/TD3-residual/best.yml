@@ -1,5 +1,5 @@
 # Tuned by: agc-zoo tune TD3 -c TD3-residual --data ../shared/data/train --n-trials 8 --max-model-rows 480000 --out zoo_results/tuning/TD3-residual
-# 5 finished trials (TPE, seed 0), each trained within 480,000 model rows
+# 6 finished trials (TPE, seed 0), each trained within 480,000 model rows
 # on 284 training segments and scored on 16 held-back training segments; best: trial 7,
 # total cost 80.60 there. Machine: x86_64, 2 cores.
 TinyPhysics-v0:
