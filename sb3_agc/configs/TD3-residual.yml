@@ -5,7 +5,7 @@
 # with the noisy PID's actions rather than uniform random ones. actor_warmup holds the actor (the PID) for the first
 # 200,000 env steps while the critic learns from its transitions: without it the actor followed an untrained critic
 # and left the PID at once. One gradient step per 16 env steps, which this machine affords at the quickstart's budget
-# (1.85 M rows in about an hour). The rest is configs/TD3.yml, untuned.
+# (1.85 M rows in 4,768 s here, beside other runs). The rest is configs/TD3.yml, untuned.
 # pid_anchor 2.5 (TD3+BC's alpha, the PID as the behaviour) keeps the released actor near the PID: without it (session
 # 10) the actor followed its critic's extrapolated gradient to the steer limits (5,140 and 95,448 on the eval set).
 # Budget: about 1.2 model rows per env step, so the 1.54 M steps here are about the quickstart AlphaGoControl's
