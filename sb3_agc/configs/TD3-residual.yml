@@ -5,7 +5,12 @@
 # with the noisy PID's actions rather than uniform random ones. actor_warmup holds the actor (the PID) for the first
 # 200,000 env steps while the critic learns from its transitions: without it the actor followed an untrained critic
 # and left the PID at once. One gradient step per 16 env steps, which this machine affords at the quickstart's budget
-# (1.85 M rows in 4,768 s here, beside other runs). The rest is configs/TD3.yml, untuned.
+# (1.85 M rows in 4,768 s here, beside other runs). learning_rate, batch_size and tau are the best of a short Optuna
+# search on training segments only (zoo_results/tuning/TD3-residual/: `agc-zoo tune TD3 -c TD3-residual --data
+# ../shared/data/train --n-trials 8 --max-model-rows 480000`, seed 0, stopped at 6 finished trials;
+# trial 7, 80.60 on train 00100-00115 against the PID's 75.74 there: no trial got below the PID); before it they were
+# lr 3e-4, batch 256 and SB3's tau 0.005 (session 14's row, now models/TD3/residual/untuned/: 95.31 on the eval set).
+# The rest is configs/TD3.yml.
 # pid_anchor 2.5 (TD3+BC's alpha, the PID as the behaviour) keeps the released actor near the PID: without it (session
 # 10) the actor followed its critic's extrapolated gradient to the steer limits (5,140 and 95,448 on the eval set).
 # Budget: about 1.2 model rows per env step, so the 1.54 M steps here are about the quickstart AlphaGoControl's
@@ -19,10 +24,11 @@ TinyPhysics-v0:
   noise_std: 0.05
   n_envs: 16
   eval_freq: 100000
-  learning_rate: 0.0003
+  learning_rate: 1.42e-05
   buffer_size: 100000
   learning_starts: 0
-  batch_size: 256
+  batch_size: 128
+  tau: 0.02
   gamma: 0.99
   train_freq: 1
   gradient_steps: 1
