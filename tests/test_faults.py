@@ -156,3 +156,24 @@ def test_two_evaluations_never_write_one_file_at_once(tmp_path):
     names = [json.loads(line)["name"] for line in log.read_text().splitlines()[1:]]
     assert len(names) == len(set(names)) == len(json.loads(out.read_text())["segments"])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json", "out.jsonl"]  # the locks went with their holder
+
+
+def test_a_continued_run_carries_the_curve_beside_its_checkpoint_on(tmp_path):
+    full = runner.invoke(app, train_args("PPO", tmp_path / "full", 48, "--save-freq", "16"))  # evaluates every 16 steps
+    assert full.exit_code == 0, full.output
+    uninterrupted = run_folder(tmp_path / "full", "PPO")
+    checkpoint = str(checkpoints(uninterrupted)[32])
+    resumed = runner.invoke(app, train_args("PPO", tmp_path / "resumed", 16, "-i", checkpoint))
+    assert resumed.exit_code == 0, resumed.output
+    assert "its curve's 2 evaluations carried" in resumed.output
+    folder = run_folder(tmp_path / "resumed", "PPO")
+    # The carried evaluations are the first run's; the new one draws its own eval episodes, but its rows count on.
+    for name, key, carried in (("evaluations.npz", "results", 2), ("model_rows.npz", "model_rows", 3)):
+        with np.load(uninterrupted / name) as before, np.load(folder / name) as after:
+            np.testing.assert_array_equal(after["timesteps"], [16, 32, 48], err_msg=name)
+            np.testing.assert_allclose(after[key][:carried], before[key][:carried], rtol=1e-6, err_msg=name)
+
+    (uninterrupted / "evaluations.npz").write_bytes(b"not an npz")  # a damaged curve is named, not trained over
+    damaged = runner.invoke(app, train_args("PPO", tmp_path / "damaged", 16, "-i", checkpoint))
+    assert damaged.exit_code != 0 and "evaluations.npz: cannot carry its curve on" in str(damaged.exception)
+    assert not run_folder(tmp_path / "damaged", "PPO").exists()

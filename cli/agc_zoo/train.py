@@ -111,7 +111,8 @@ def train_command(
         name, hyperparams, folder, seed, train_segments, eval_segments, physics, trained_agent, save_freq, max_model_rows, args
     )
     learner = run.build()
-    since = f" (continuing {trained_agent} from step {learner.num_timesteps})" if trained_agent else ""
+    carried = f", its curve's {run.carried} evaluations carried" if run.carried else ""
+    since = f" (continuing {trained_agent} from step {learner.num_timesteps}{carried})" if trained_agent else ""
     console.print(f"training {name} for {run.n_timesteps} steps into {run.folder}{since}")
     previous = signal.signal(signal.SIGTERM, signal.default_int_handler)  # a kill (preemption) saves as Ctrl-C does
     try:

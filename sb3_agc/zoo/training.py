@@ -228,6 +228,38 @@ class RowBudget(BaseCallback):
         return not self.reached
 
 
+def carry_curve(folder: Path, steps: int, evaluation: EvalCallback, rows: RecordRows) -> int:
+    """Start a continued run's curve with the evaluations beside the model it continues, those up to its ``steps``, so
+    that the new run's ``evaluations.npz`` and ``model_rows.npz`` hold the whole curve from step 0 (a ladder continued
+    over several runs included) and its best model is the best of all of them. Nothing is carried without both files,
+    or where their evaluations had another number of episodes than this run's.
+
+    :param folder: the continued model's folder
+    :param steps: the continued model's env steps
+    :return: how many evaluations were carried
+    """
+    paths = folder / "evaluations.npz", folder / "model_rows.npz"
+    if not all(path.is_file() for path in paths):
+        return 0
+    try:
+        with np.load(paths[0]) as saved, np.load(paths[1]) as counted:
+            results, timesteps, lengths = saved["results"], saved["timesteps"], saved["ep_lengths"]
+            rows_steps, model_rows = counted["timesteps"], counted["model_rows"]
+    except Exception as e:  # cut short, another program's file, or missing a key
+        raise AGCError(f"{paths[0]}: cannot carry its curve on ({e.__class__.__name__}: {_first_line(e)})") from None
+    keep, kept = timesteps <= steps, rows_steps <= steps
+    episodes = results.shape[1] if results.ndim == 2 else None
+    if episodes != evaluation.n_eval_episodes or not np.array_equal(timesteps[keep], rows_steps[kept]):
+        return 0
+    evaluation.evaluations_timesteps = timesteps[keep].tolist()
+    evaluation.evaluations_results = results[keep].tolist()
+    evaluation.evaluations_length = lengths[keep].tolist()
+    if keep.any():
+        evaluation.best_mean_reward = float(results[keep].mean(axis=1).max())
+    rows.steps, rows.rows = rows_steps[kept].tolist(), model_rows[kept].tolist()
+    return int(keep.sum())
+
+
 @dataclass
 class Run:
     """One training run's pieces, built before anything is written.
@@ -261,6 +293,7 @@ class Run:
     kwargs: dict[str, Any] = field(default_factory=dict)
     normalization: dict[str, Any] | None = field(default=None, init=False)
     bc_loss: float | None = field(default=None, init=False)
+    carried: int = field(default=0, init=False)
     started: float = field(default=0.0, init=False)
 
     @property
@@ -314,18 +347,20 @@ class Run:
         eval_freq = int(self.hyperparams.get("eval_freq", max(1, self.n_timesteps // 5)))
         # env steps between two callback calls: a search learner's n_workers segments, on each of its Ray actors
         steps_per_call = getattr(self.model, "n_workers", n_envs) * max(1, getattr(self.model, "ray_actors", 0))
-        self.callbacks.append(
-            EvalCallback(
-                eval_env,
-                callback_after_eval=RecordRows(self.physics, self.folder / "model_rows.npz", self.rows_before),
-                n_eval_episodes=int(self.hyperparams.get("eval_episodes", eval_env.num_envs)),
-                eval_freq=max(1, eval_freq // steps_per_call),
-                best_model_save_path=str(self.folder),
-                log_path=str(self.folder),
-                deterministic=True,
-                verbose=0,
-            )
+        rows = RecordRows(self.physics, self.folder / "model_rows.npz", self.rows_before)
+        evaluation = EvalCallback(
+            eval_env,
+            callback_after_eval=rows,
+            n_eval_episodes=int(self.hyperparams.get("eval_episodes", eval_env.num_envs)),
+            eval_freq=max(1, eval_freq // steps_per_call),
+            best_model_save_path=str(self.folder),
+            log_path=str(self.folder),
+            deterministic=True,
+            verbose=0,
         )
+        if self.trained_agent is not None:
+            self.carried = carry_curve(Path(self.trained_agent).parent, self.model.num_timesteps, evaluation, rows)
+        self.callbacks.append(evaluation)
         if self.save_freq is not None:
             self.callbacks.append(Checkpoints(self.save_freq, self.folder, self.budget, self._record_checkpoint))
         if self.hyperparams.get("actor_warmup"):
