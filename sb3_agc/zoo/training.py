@@ -231,8 +231,8 @@ class RowBudget(BaseCallback):
 def carry_curve(folder: Path, steps: int, evaluation: EvalCallback, rows: RecordRows) -> int:
     """Start a continued run's curve with the evaluations beside the model it continues, those up to its ``steps``, so
     that the new run's ``evaluations.npz`` and ``model_rows.npz`` hold the whole curve from step 0 (a ladder continued
-    over several runs included) and its best model is the best of all of them. Nothing is carried without both files,
-    or where their evaluations had another number of episodes than this run's.
+    over several runs included); its ``best_model.zip`` stays the best of its own evaluations. Nothing is carried
+    without both files, or where their evaluations had another number of episodes than this run's.
 
     :param folder: the continued model's folder
     :param steps: the continued model's env steps
@@ -254,8 +254,6 @@ def carry_curve(folder: Path, steps: int, evaluation: EvalCallback, rows: Record
     evaluation.evaluations_timesteps = timesteps[keep].tolist()
     evaluation.evaluations_results = results[keep].tolist()
     evaluation.evaluations_length = lengths[keep].tolist()
-    if keep.any():
-        evaluation.best_mean_reward = float(results[keep].mean(axis=1).max())
     rows.steps, rows.rows = rows_steps[kept].tolist(), model_rows[kept].tolist()
     return int(keep.sum())
 
