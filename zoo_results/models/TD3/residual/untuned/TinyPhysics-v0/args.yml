@@ -1,0 +1,16 @@
+algo: TD3
+conf_file: TD3-residual
+data: /work/shared/data/train
+eval_data: /work/shared/data/eval
+eval_segs: 100
+max_model_rows: 1851920
+model_rows: 1848480
+n_timesteps: 1540000
+params: []
+save_freq: 200000
+seed: 0
+stopped_at_budget: false
+synthetic: 0
+total_timesteps: 1540000
+trained_agent: null
+wall_s: 4767.7657848769995
