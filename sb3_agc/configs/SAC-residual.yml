@@ -4,9 +4,10 @@
 # them. learning_starts is 0: the buffer fills with the policy's (the PID's, with its small noise) actions rather than
 # uniform random ones. actor_warmup holds the actor for the first 200,000 env steps while the critic learns from its
 # transitions (TD3's head start left the PID at once without it). One gradient step per 16 env steps, which this
-# machine affords at the quickstart's budget (1.85 M rows in 6,245 s and 7,885 s here, beside other runs). learning_rate, gamma and tau are the best of
-# a short Optuna search on training segments only (zoo_results/tuning/SAC-residual/: `agc-zoo tune SAC -c SAC-residual
-# --data ../shared/data/train --n-trials 8 --max-model-rows 480000`, seed 0, sessions 16-19; trial 5, 80.85 on train
+# machine affords at the quickstart's budget (1.85 M rows in 6,245 s and 7,885 s here, beside other runs).
+# learning_rate, gamma and tau are the best of a short Optuna search on training segments only
+# (zoo_results/tuning/SAC-residual/: `agc-zoo tune SAC -c SAC-residual --data ../shared/data/train --n-trials 8
+# --max-model-rows 480000`, seed 0, sessions 16-19; trial 5, 80.85 on train
 # 00100-00115 against the PID's 75.74 there: no trial got below the PID); before it they were lr 3e-4, gamma 0.99 and
 # tau 0.005 (session 11's row, now models/SAC/residual/untuned/: 97.84 on the eval set); with these values the
 # models/SAC/residual/ row (session 20) scores 92.76 there. The rest is configs/SAC.yml.
