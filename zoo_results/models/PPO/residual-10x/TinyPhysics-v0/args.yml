@@ -1,0 +1,16 @@
+algo: PPO
+conf_file: PPO-residual
+data: ../shared/data/train
+eval_data: ../shared/data/eval
+eval_segs: 100
+max_model_rows: 18519200
+model_rows: 18519200
+n_timesteps: 30000000
+params: []
+save_freq: 500000
+seed: 0
+stopped_at_budget: true
+synthetic: 0
+total_timesteps: 15431840
+trained_agent: zoo_results/models/PPO/residual-10x/rl_model_12505600_steps.zip
+wall_s: 32951.34275125299
