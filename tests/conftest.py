@@ -5,11 +5,17 @@ import os
 from pathlib import Path
 
 import pytest
+import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared"
 os.environ.setdefault("AGC_MODEL", str(SHARED / "models" / "tinyphysics.onnx"))
 os.environ.setdefault("AGC_DATA", str(SHARED / "data" / "segments"))
+# One thread per test process (and the CLI processes the tests start): the tests' models and nets are small, and
+# intra-op threads that wait on a busy core cost up to 60 times the work (pytest-xdist runs a process per core).
+os.environ.setdefault("AGC_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+torch.set_num_threads(1)
 MODEL_PATH = Path(os.environ["AGC_MODEL"])
 DATA_DIR = Path(os.environ["AGC_DATA"])
 REFERENCE = DATA_DIR.parent / "reference_costs.json"

@@ -165,7 +165,7 @@ def test_a_continued_run_carries_the_curve_beside_its_checkpoint_on(tmp_path):
     checkpoint = str(checkpoints(uninterrupted)[32])
     resumed = runner.invoke(app, train_args("PPO", tmp_path / "resumed", 16, "-i", checkpoint))
     assert resumed.exit_code == 0, resumed.output
-    assert "its curve's 2 evaluations carried" in resumed.output
+    assert "its curve's 2 evaluations carried" in " ".join(resumed.output.split())  # rich wraps it after the folder
     folder = run_folder(tmp_path / "resumed", "PPO")
     # The carried evaluations are the first run's; the new one draws its own eval episodes, but its rows count on.
     for name, key, carried in (("evaluations.npz", "results", 2), ("model_rows.npz", "model_rows", 3)):
