@@ -10,7 +10,10 @@
 # quickstart AlphaGoControl spent) through --max-model-rows, and with LADDER=1 a second row at ten times that
 # (models/<Algo>/residual-10x/). A row whose model is already in zoo_results/models/ is not trained again, and the
 # planner's JSON-lines file resumes, so the script can be rerun after an interruption; the table's rows say what each
-# cost. Runs two at a time fit this 2-core machine with AGC_THREADS=1.
+# cost. A row that a machine without lasting files trains in stages keeps its last stage's final model in
+# models/<name>/in-progress/ (out of the table); the script continues that model (-i: fresh episodes and, for SAC and
+# TD3, an empty replay buffer) and removes it once the row is done. Runs two at a time fit this 2-core machine with
+# AGC_THREADS=1.
 set -euo pipefail
 train_data=$(cd "$1" && pwd)
 eval_data=$(cd "$2" && pwd)
@@ -27,13 +30,15 @@ train() {  # destination algo [options...]
   shift 2
   local dest=$models/$name
   if [ -f "$dest/TinyPhysics-v0.zip" ]; then return; fi
-  local folder=$logs/$name
+  local folder=$logs/$name resume=()
+  if [ -f "$dest/in-progress/TinyPhysics-v0.zip" ]; then resume=(-i "$dest/in-progress/TinyPhysics-v0.zip"); fi
   rm -rf "$folder"
-  agc-zoo train "$algo" "${common[@]}" -f "$folder" "$@"
+  agc-zoo train "$algo" "${common[@]}" -f "$folder" "${resume[@]}" "$@"
   local run
   run=$(ls -d "$folder"/*/TinyPhysics-v0_1)
   mkdir -p "$dest"
   cp -r "$run/TinyPhysics-v0.zip" "$run/TinyPhysics-v0" "$run/evaluations.npz" "$run/model_rows.npz" "$dest/"
+  rm -rf "$dest/in-progress"
 }
 
 train AlphaGoControl agc
