@@ -1,0 +1,16 @@
+algo: SAC
+conf_file: SAC-residual
+data: ../shared/data/train
+eval_data: ../shared/data/eval
+eval_segs: 100
+max_model_rows: 3100000
+model_rows: 3100000
+n_timesteps: 30000000
+params: []
+save_freq: 200000
+seed: 0
+stopped_at_budget: true
+synthetic: 0
+total_timesteps: 2582880
+trained_agent: zoo_results/models/SAC/residual/TinyPhysics-v0.zip
+wall_s: 11440.82613521

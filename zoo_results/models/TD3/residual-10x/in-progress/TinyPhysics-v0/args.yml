@@ -1,0 +1,16 @@
+algo: TD3
+conf_file: TD3-residual
+data: ../shared/data/train
+eval_data: ../shared/data/eval
+eval_segs: 100
+max_model_rows: 5500000
+model_rows: 5500000
+n_timesteps: 30000000
+params: []
+save_freq: 200000
+seed: 0
+stopped_at_budget: true
+synthetic: 0
+total_timesteps: 4582240
+trained_agent: zoo_results/models/TD3/residual/TinyPhysics-v0.zip
+wall_s: 9837.579232801

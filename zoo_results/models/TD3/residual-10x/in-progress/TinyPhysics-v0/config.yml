@@ -1,0 +1,18 @@
+actor_warmup: 200000
+batch_size: 128
+buffer_size: 100000
+eval_freq: 100000
+gamma: 0.99
+gradient_steps: 1
+learning_rate: 1.42e-05
+learning_starts: 0
+n_envs: 16
+n_timesteps: 30000000
+noise_std: 0.05
+noise_type: normal
+normalize: dict(norm_obs=False, norm_reward=True)
+pid_anchor: 2.5
+policy: ResidualPolicy
+policy_kwargs: dict(net_arch=[256, 256], activation_fn=nn.ReLU)
+tau: 0.02
+train_freq: 1
