@@ -3,12 +3,11 @@
     python bench/noise_free.py [--data DIR] [--num-segs N] [--method pid|PRESET] [--set key=value ...]
 
 On the expected-value plant every step's lateral acceleration is the expectation of the clipped prediction instead of
-a sampled token, fed back into the model's history as its nearest token: what the search's ``transitions=expected``
-branches plan on (``nearest_tokens``). Until session 24 it fed them back as the official tokenizer's, the bin at or
-above the value, half a bin high on average; the path then drifts above the sampled plant's mean and every controller
-pays for tracking that drift (the PID 58.19 there on train 00100-00103, against 39.57 with nearest tokens and 78.31
-sampled). The gap between the two costs is what the sampling noise costs this controller: a planner that is near-
-optimal on its own model can still lose much of its gain to the noise.
+a sampled token, fed back into the model's history as its nearest token, as the search's ``transitions=expected``
+branches step (``nearest_tokens``): the official tokenizer's bin at or above the value is half a bin high on average,
+and a path fed back so drifts above the sampled plant's mean, which every controller on it then pays to track. The gap
+between the two costs is what the sampling noise costs this controller: a planner that is near-optimal on its own
+model can still lose much of its gain to the noise.
 
 On the sampled plant it also prints the noise floor of the controller's run: the cost of each step's own token
 variance, in the lataccel and the jerk term. No controller removes it: a step's steer moves the next steps' lateral
