@@ -29,7 +29,7 @@ from options import planner_parser, resolve  # noqa: E402
 def first_steps_cost(model, segments: list, config, steps: int, oracle: bool) -> np.ndarray:
     """Each segment's cost over its first ``steps`` control steps under the planner ``config``."""
     sim = BatchSim(model, SegmentBatch.stack([read_segment(s) for s in segments]))
-    planner = Planner(sim, config.replace(warmup_offset=config.warmup_offset and not oracle))
+    planner = Planner(sim, config.replace(warmup_offset=False, warmup_draws=1) if oracle else config)
     if oracle:
         planner.search.estimator = lambda data, seg: data.steer[seg][:, ESTIMATED]
     rollout(sim, planner, until=CONTROL_START_IDX + steps)

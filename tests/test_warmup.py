@@ -9,10 +9,10 @@ from sb3_agc.algos import AlphaGoControl
 from sb3_agc.envs import TinyPhysicsVecEnv
 from sb3_agc.envs.task import WARMUP_SHOWN, ControlTask, warmup_estimates
 from sb3_agc.errors import AGCError
-from sb3_agc.search import GuidedMCTS, preset
+from sb3_agc.search import GuidedMCTS, mcts, preset
 from sb3_agc.sim.constants import CONTROL_START_IDX
 from sb3_agc.sim.segments import SegmentBatch, read_segment
-from sb3_agc.sim.warmup import ESTIMATED, SteerEstimator, fit, refine
+from sb3_agc.sim.warmup import ESTIMATED, OFFSET_SD, SteerEstimator, fit, offset_posterior, refine
 
 
 @pytest.fixture(scope="module")
@@ -52,9 +52,9 @@ def test_the_search_branches_hold_the_estimates_while_the_warm_up_is_in_the_cont
     search = GuidedMCTS(preset("guided-mcts", warmup_steers=True, simulations=2, wave=2, horizon=2))
     search.search(task)
     np.testing.assert_array_equal(task.sim.action, played)  # the real simulator keeps the logged steers it played
-    np.testing.assert_array_equal(search.warmup, SteerEstimator.load()(task.sim.data, task.sim.seg))
-    branch = task.branch(np.array([1, 0]), np.random.default_rng(0), warmup=search.warmup[[1, 0]])
-    np.testing.assert_array_equal(branch.sim.action[:, ESTIMATED], search.warmup[[1, 0]])
+    np.testing.assert_array_equal(search.warmup[:, 0], SteerEstimator.load()(task.sim.data, task.sim.seg))
+    branch = task.branch(np.array([1, 0]), np.random.default_rng(0), warmup=search.warmup[[1, 0], 0])
+    np.testing.assert_array_equal(branch.sim.action[:, ESTIMATED], search.warmup[[1, 0], 0])
     while task.sim.t < CONTROL_START_IDX + 20:
         task.step(task.expert_action())
     search.search(task)
@@ -64,11 +64,13 @@ def test_the_search_branches_hold_the_estimates_while_the_warm_up_is_in_the_cont
 def test_the_simulators_outputs_refine_the_estimates_without_a_logged_steer(model, segments):
     task = ControlTask.start(model, segments)
     estimates = SteerEstimator.load()(task.sim.data, task.sim.seg)
-    np.testing.assert_array_equal(refine(task.sim, estimates), estimates)  # nothing observed yet at the first step
+    first, weights = refine(task.sim, estimates)
+    np.testing.assert_array_equal(first[:, 0], estimates)  # nothing observed yet at the first step
+    np.testing.assert_array_equal(weights, [1.0])
     while task.sim.t < CONTROL_START_IDX + 10:
         task.step(task.expert_action())
     rows = model.rows
-    refined = refine(task.sim, estimates)
+    refined = refine(task.sim, estimates)[0][:, 0]
     assert model.rows - rows == len(segments) * 25 * 10  # every offset of the grid on each observed step, counted
     logged = task.sim.data.steer[:, ESTIMATED]
     assert np.sqrt(np.mean((refined - logged) ** 2)) < 0.5 * np.sqrt(np.mean((estimates - logged) ** 2))
@@ -76,7 +78,28 @@ def test_the_simulators_outputs_refine_the_estimates_without_a_logged_steer(mode
     np.testing.assert_allclose(refined - estimates, np.repeat(offsets[:, None], len(ESTIMATED), axis=1), atol=1e-12)
     task.sim.action[:, :CONTROL_START_IDX] = 0.0  # what the simulator played in the warm-up is never read
     task.sim.data = dataclasses.replace(task.sim.data, steer=np.zeros_like(task.sim.data.steer))
-    np.testing.assert_array_equal(refine(task.sim, estimates), refined)
+    np.testing.assert_array_equal(refine(task.sim, estimates)[0][:, 0], refined)
+
+
+def test_draws_of_the_offset_span_its_posterior_and_narrow_as_the_simulator_answers(model, segments):
+    task = ControlTask.start(model, segments)
+    estimates = SteerEstimator.load()(task.sim.data, task.sim.seg)
+    mean, sd = offset_posterior(task.sim, estimates)
+    np.testing.assert_array_equal(mean, 0.0)
+    np.testing.assert_allclose(sd, OFFSET_SD, rtol=0.01)  # the prior on its grid
+    draws, weights = refine(task.sim, estimates, draws=3)
+    assert draws.shape == (len(segments), 3, len(ESTIMATED))
+    np.testing.assert_allclose(weights, [1 / 6, 2 / 3, 1 / 6])
+    nodes = sd[:, None, None] * np.array([-(3**0.5), 0, 3**0.5])[:, None]  # the 3-point rule's nodes, in sds
+    np.testing.assert_allclose(draws - estimates[:, None], np.broadcast_to(nodes, draws.shape), atol=1e-12)
+    while task.sim.t < CONTROL_START_IDX + 10:
+        task.step(task.expert_action())
+    later_mean, later_sd = offset_posterior(task.sim, estimates)
+    assert np.all(later_sd < 0.5 * OFFSET_SD)
+    draws, weights = refine(task.sim, estimates, draws=3)
+    centre = refine(task.sim, estimates)[0][:, 0]
+    np.testing.assert_allclose(draws[:, 1], centre)  # the middle node is the posterior mean
+    assert np.all(draws[:, 0, 0] <= centre[:, 0]) and np.all(draws[:, 2, 0] >= centre[:, 0])
 
 
 def test_a_bad_estimator_file_is_one_error(tmp_path):
@@ -115,3 +138,21 @@ def test_a_learner_and_its_env_must_agree_on_the_observation(model):
     learner.set_env(TinyPhysicsVecEnv(2, model=model))
     with pytest.raises(AGCError, match="warmup_steers"):  # an env swapped in later is checked when it learns
         learner.learn(2)
+
+
+def test_a_search_over_draws_of_the_offset_backs_up_their_weighted_mean(model, segments, monkeypatch):
+    task = ControlTask.start(model, segments[:2])
+    while task.sim.t < CONTROL_START_IDX + 3:
+        task.step(task.expert_action())
+    config = preset("guided-mcts", simulations=4, wave=2, horizon=2)
+    single = GuidedMCTS(config).search(task)
+    draws = GuidedMCTS(config.replace(warmup_draws=3)).search(task)
+    assert not np.array_equal(draws.q, single.q)  # the plans are scored on other warm-up steers too
+    # three copies of the posterior mean: the weighted mean of equal returns is the one draw's return
+    monkeypatch.setattr(mcts, "refine", lambda sim, est, n: (np.repeat(refine(sim, est)[0], n, axis=1), np.full(n, 1 / n)))
+    rows = model.rows
+    copies = GuidedMCTS(config.replace(warmup_draws=3)).search(task)
+    np.testing.assert_allclose(copies.q, single.q, rtol=1e-12)
+    refine_rows = 2 * 25 * 3  # the posterior's grid on each of the three observed steps
+    assert copies.model_rows - refine_rows == 3 * (single.model_rows - refine_rows)
+    assert model.rows - rows == copies.model_rows

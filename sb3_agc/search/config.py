@@ -57,6 +57,10 @@ class SearchConfig:
     :param warmup_offset: with ``warmup_steers``, the estimates are shifted by the posterior mean of their common error
         given the lateral accelerations the simulator has returned since the first control step
         (:func:`sb3_agc.sim.warmup.refine`; about 11 model rows per control step and segment over an episode)
+    :param warmup_draws: with ``warmup_offset``, each simulation is rolled out once per node of a Gauss-Hermite rule
+        on the offset's posterior (its mean and sd) and backs up the rule's weighted mean of their returns, so that a
+        plan is scored over what the offset may be instead of at its mean alone; that many times the rows while the
+        context holds warm-up steers (the first 19 control steps), 1: the posterior mean only
     :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous
         search chose, and offer that previous plan as a candidate (after the prior's own action with
         ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
@@ -112,6 +116,7 @@ class SearchConfig:
     nearest_tokens: bool = True
     warmup_steers: bool = False
     warmup_offset: bool = False
+    warmup_draws: int = 1
     warm_start: bool = False
     refine: bool = False
     plan: int = 0
@@ -164,6 +169,8 @@ class SearchConfig:
             ),
             (self.damping >= 0, "damping must be at least 0"),
             (self.warmup_steers or not self.warmup_offset, "warmup_offset refines warmup_steers' estimates: set both"),
+            (self.warmup_draws >= 1, "warmup_draws must be at least 1"),
+            (self.warmup_offset or self.warmup_draws == 1, "warmup_draws draws warmup_offset's offsets: set both"),
             (self.smooth_cost >= 0 and self.variance_cost >= 0, "smooth_cost and variance_cost must be at least 0"),
         ]
         for ok, message in checks:

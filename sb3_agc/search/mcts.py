@@ -120,7 +120,8 @@ class GuidedMCTS:
         self.plans = np.zeros((0, 0, 1))  # per root and node, the offsets from the prior that the node plays
         self.residuals = np.zeros((0, 0, 0))  # per root and node, a root child's residuals (``gauss_newton``)
         self.estimator = shipped() if config.warmup_steers else None
-        self.warmup: np.ndarray | None = None  # per root, the warm-up steers its branches hold (``warmup_steers``)
+        self.warmup: np.ndarray | None = None  # per root and draw, the warm-up steers its branches hold (``warmup_steers``)
+        self.draw_weights = np.ones(1)  # the draws' weights in a simulation's return (``warmup_draws``)
 
     def _draw(self, method: str, shape: tuple[int, ...], *args) -> np.ndarray:
         """Random draws of ``shape`` whose first axis holds the roots' rows in equal, root-major blocks: one block is
@@ -161,8 +162,11 @@ class GuidedMCTS:
         rows_before = task.sim.model.rows  # a twin's rows count into the task's model too
         in_context = task.sim.t < CONTROL_START_IDX + CONTEXT_LENGTH  # the warm-up's steers are still in the context
         self.warmup = self.estimator(task.sim.data, task.sim.seg) if self.estimator and in_context else None
+        self.draw_weights = np.ones(1)
         if self.warmup is not None and cfg.warmup_offset:
-            self.warmup = refine(task.sim, self.warmup)
+            self.warmup, self.draw_weights = refine(task.sim, self.warmup, cfg.warmup_draws)
+        elif self.warmup is not None:
+            self.warmup = self.warmup[:, None]
         prior = None if cfg.prior == "uniform" else np.clip(self._policy_action(cfg.prior, task), *STEER_RANGE)
         length = max(cfg.plan, 1)
         if cfg.warm_start and (self.previous is None or self.previous.shape != (roots, length)):
@@ -266,11 +270,14 @@ class GuidedMCTS:
         cfg = self.config
         roots = len(task)
         start = trees.n_children[:, 0].copy()
+        draws = len(self.draw_weights)
+        per = draws * cfg.samples  # a simulation's rows: its samples under each draw of the warm-up steers
         sims = np.repeat(np.arange(roots), width)  # the tree of each simulation
-        tree_of = np.repeat(sims, cfg.samples)  # the tree of each row
-        first = np.arange(0, len(tree_of), cfg.samples)  # the first row of each simulation
+        tree_of = np.repeat(sims, per)  # the tree of each row
+        first = np.arange(0, len(tree_of), per) + draws // 2 * cfg.samples  # each simulation's first row of its middle draw
         model = twin_of(task.sim.model, cfg.device) if cfg.backend == "torch" else None
-        warmup = None if self.warmup is None else self.warmup[tree_of]
+        draw_of = np.tile(np.repeat(np.arange(draws), cfg.samples), len(sims))
+        warmup = None if self.warmup is None else self.warmup[tree_of, draw_of]
         branch = task.branch(tree_of, self.rng.spawn(1)[0], cfg.transitions == "expected", model, cfg.nearest_tokens, warmup)
         node = np.zeros(len(sims), dtype=np.int64)
         ordinal = np.zeros(len(sims), dtype=np.int64)
@@ -298,9 +305,9 @@ class GuidedMCTS:
                         self.plans[grown, node[rows][grown]] = plan[grown]
                         ordinal[rows] = trees.visits[trees.trees, node[rows]] + trees.pending[trees.trees, node[rows]] - 1
                 path.append(node.copy())
-                actions = np.repeat(trees.action[sims, node], cfg.samples)
+                actions = np.repeat(trees.action[sims, node], per)
                 if level == 0 and prior is not None:
-                    offsets = np.repeat(self.plans[sims, node], cfg.samples, axis=0)
+                    offsets = np.repeat(self.plans[sims, node], per, axis=0)
             else:
                 actions = self._below_root_action(branch)
                 if level < span:
@@ -308,7 +315,7 @@ class GuidedMCTS:
             if noise is None:
                 uniforms = None
             else:
-                draw = np.minimum(ordinal, cfg.simulations - 1)[:, None] * cfg.samples + np.arange(cfg.samples)
+                draw = np.minimum(ordinal, cfg.simulations - 1)[:, None] * cfg.samples + np.tile(np.arange(cfg.samples), draws)
                 uniforms = noise[tree_of, draw.reshape(-1), level]
             reward = branch.step(actions, uniforms)
             sim = branch.sim
@@ -326,7 +333,7 @@ class GuidedMCTS:
         returns = []
         for reward in reversed(rewards):
             ret = reward + cfg.gamma * ret
-            returns.append(ret.reshape(len(sims), cfg.samples).mean(axis=1))
+            returns.append(ret.reshape(len(sims), draws, cfg.samples).mean(axis=2) @ self.draw_weights)
         returns.reverse()
         trees.backup(sims, path, returns[: len(path)])
         if cfg.gauss_newton:

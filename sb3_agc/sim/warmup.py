@@ -16,9 +16,16 @@ shows, and never a steer. The shipped coefficients (``warmup_steer.npz``) were f
 The estimate's error is nearly one number per segment: on 100 held-out training segments its errors at the 20 steps
 correlate 0.95 or more at every lag (RMSE 0.089). The simulator's own outputs from the first control step on were
 drawn from the model with the logged steers in its context, so each one is evidence about that common error:
-:func:`refine` shifts the estimates by the posterior mean of a common offset given the lateral accelerations the
-controller has been shown since the first control step (a Gaussian prior of sd :data:`OFFSET_SD` on a grid of
-offsets, the model's exact token likelihood), reading the controller's own steers from then on and never a logged one.
+:func:`offset_posterior` weighs a common offset given the lateral accelerations the controller has been shown since
+the first control step (a Gaussian prior of sd :data:`OFFSET_SD` on a grid of offsets, the model's exact token
+likelihood), reading the controller's own steers from then on and never a logged one, and :func:`refine` shifts the
+estimates by its mean, or by a few offsets that span it.
+
+Before the first control step nothing identifies the offset (``bench/warmup_offset_evidence.py`` on the 300
+training segments, the estimator's own fit set, where the error's RMSE is 0.085): neither the model's likelihood of
+the warm-up's shown lateral accelerations under the shifted estimates (the posterior mean it gives correlates 0.05
+with the error it should correct; shifting by it raises the RMSE to 0.118) nor a ridge regression of the error on
+the warm-up's segment-level statistics (10-fold cross-validated: correlation -0.03, RMSE 0.087 or more).
 """
 
 import functools
@@ -111,28 +118,44 @@ def fit(segments: list[Segment], ridge: float = 1.0) -> SteerEstimator:
     return SteerEstimator(centre, scale, weights, float(y.mean()))
 
 
-def refine(sim: BatchSim, estimates: np.ndarray) -> np.ndarray:
-    """``estimates`` (of the steers of steps ``ESTIMATED``, one row per row of ``sim``) plus the posterior mean of their
-    common error, given the lateral accelerations that ``sim`` returned from ``CONTROL_START_IDX`` to its step ``t - 1``
-    whose contexts hold warm-up steers. Each such step's likelihood is the model's probability of the token it drew,
-    with the estimates plus an offset in place of the warm-up steers and ``sim``'s own steers after them; the model
-    rows it evaluates (``len(OFFSETS)`` per row and observed step) count on ``sim``'s model.
+def offset_posterior(
+    sim: BatchSim, estimates: np.ndarray, steps: np.ndarray = ESTIMATED, observed: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The posterior mean and sd of the common error of ``estimates`` (of the steers of ``steps``, one row per row of
+    ``sim``), given the lateral accelerations of ``observed`` steps (default: those that ``sim`` returned from
+    ``CONTROL_START_IDX`` to its step ``t - 1`` whose contexts hold warm-up steers): ``[rows]`` each, the prior's
+    where none is observed. Each such step's likelihood is the model's probability of its token, with the estimates
+    plus an offset in place of the steers of ``steps`` and ``sim``'s own steers elsewhere; the model rows it evaluates
+    (``len(OFFSETS)`` per row and observed step) count on ``sim``'s model.
     """
-    observed = np.arange(CONTROL_START_IDX, min(sim.t, CONTROL_START_IDX + CONTEXT_LENGTH - 1))
-    if len(observed) == 0:
-        return estimates
+    if observed is None:
+        observed = np.arange(CONTROL_START_IDX, min(sim.t, CONTROL_START_IDX + CONTEXT_LENGTH - 1))
     rows, grid, n = len(sim), len(OFFSETS), len(observed)
-    steer = np.repeat(sim.action[:, None], grid, axis=1)  # [rows, grid, T]; warm-up columns are replaced below
-    steer[:, :, ESTIMATED] = estimates[:, None] + OFFSETS[None, :, None]
-    windows = observed[:, None] + np.arange(1 - CONTEXT_LENGTH, 1)  # [n, 20] the steps each observed step reads
-    states = np.empty((rows, grid, n, CONTEXT_LENGTH, 4), dtype=np.float32)
-    states[..., 0] = steer[:, :, windows]
-    states[..., 1:] = sim.data.states32[sim.seg][:, None, windows]
-    tokens = np.broadcast_to(sim.tokens[:, None, windows - 1], (rows, grid, n, CONTEXT_LENGTH))
-    logits = sim.model.logits(states.reshape(-1, CONTEXT_LENGTH, 4), tokens.reshape(-1, CONTEXT_LENGTH))
-    probs = softmax(logits / TEMPERATURE).reshape(rows, grid, n, -1)
-    drawn = np.take_along_axis(probs, sim.tokens[:, None, observed, None].repeat(grid, axis=1), axis=-1)[..., 0]
-    log_posterior = np.log(np.maximum(drawn, 1e-30)).sum(axis=2) - OFFSETS**2 / (2 * OFFSET_SD**2)
+    log_posterior = np.broadcast_to(-(OFFSETS**2) / (2 * OFFSET_SD**2), (rows, grid))
+    if n:
+        steer = np.repeat(sim.action[:, None], grid, axis=1)  # [rows, grid, T]; warm-up columns are replaced below
+        steer[:, :, steps] = estimates[:, None] + OFFSETS[None, :, None]
+        windows = observed[:, None] + np.arange(1 - CONTEXT_LENGTH, 1)  # [n, 20] the steps each observed step reads
+        states = np.empty((rows, grid, n, CONTEXT_LENGTH, 4), dtype=np.float32)
+        states[..., 0] = steer[:, :, windows]
+        states[..., 1:] = sim.data.states32[sim.seg][:, None, windows]
+        tokens = np.broadcast_to(sim.tokens[:, None, windows - 1], (rows, grid, n, CONTEXT_LENGTH))
+        logits = sim.model.logits(states.reshape(-1, CONTEXT_LENGTH, 4), tokens.reshape(-1, CONTEXT_LENGTH))
+        probs = softmax(logits / TEMPERATURE).reshape(rows, grid, n, -1)
+        drawn = np.take_along_axis(probs, sim.tokens[:, None, observed, None].repeat(grid, axis=1), axis=-1)[..., 0]
+        log_posterior = log_posterior + np.log(np.maximum(drawn, 1e-30)).sum(axis=2)
     weights = np.exp(log_posterior - log_posterior.max(axis=1, keepdims=True))
-    offset = (weights * OFFSETS).sum(axis=1) / weights.sum(axis=1)
-    return np.clip(estimates + offset[:, None], *STEER_RANGE)
+    weights /= weights.sum(axis=1, keepdims=True)
+    mean = weights @ OFFSETS if n else np.zeros(rows)  # the prior's, exactly 0 by its symmetry
+    return mean, np.sqrt(np.maximum(weights @ OFFSETS**2 - mean**2, 0.0))
+
+
+def refine(sim: BatchSim, estimates: np.ndarray, draws: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """``estimates`` shifted by offsets drawn from :func:`offset_posterior`, ``[rows, draws, len(ESTIMATED)]``, and
+    the draws' weights, ``[draws]``: the nodes and weights of a ``draws``-point Gauss-Hermite rule on the Gaussian of
+    the posterior's mean and sd, so that a mean over the draws integrates over what the offset may be (one draw: the
+    posterior mean; before any step is observed, the estimates themselves)."""
+    mean, sd = offset_posterior(sim, estimates)
+    nodes, weights = np.polynomial.hermite_e.hermegauss(draws)
+    offsets = mean[:, None] + sd[:, None] * nodes if draws > 1 else mean[:, None]
+    return np.clip(estimates[:, None] + offsets[..., None], *STEER_RANGE), weights / weights.sum()
