@@ -59,3 +59,18 @@ def test_a_killed_evaluation_resumes_where_it_stopped(tmp_path):
 def test_resume_needs_a_results_file():
     result = runner.invoke(app, ["eval", "pid", "--resume"])
     assert result.exit_code != 0 and "--resume needs --jsonl" in str(result.exception)
+
+
+def test_a_file_from_before_a_search_setting_existed_resumes_at_its_default(tmp_path):
+    log = tmp_path / "search.jsonl"
+    args = ["eval", "guided-mcts", "--num-segs", "1", "--set", "simulations=2", "--set", "wave=2", "--set", "horizon=2"]
+    result = runner.invoke(app, [*args, "--jsonl", str(log)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    header, *lines = log.read_text().splitlines()
+    old = json.loads(header)
+    del old["header"]["search"]["warmup_draws"]  # as a file written before the setting was added
+    log.write_text("\n".join([json.dumps(old), *lines]) + "\n")
+    again = runner.invoke(app, [*args, "--jsonl", str(log), "--resume"], catch_exceptions=False)
+    assert again.exit_code == 0 and "1 of 1 segments already done" in " ".join(again.output.split())
+    other = runner.invoke(app, [*args, "--set", "warmup_draws=3", "--jsonl", str(log), "--resume"])
+    assert other.exit_code != 0 and "another evaluation" in str(other.exception)

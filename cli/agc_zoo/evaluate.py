@@ -15,7 +15,7 @@ from sb3_agc.actors import import_ray
 from sb3_agc.controllers import BUILTIN
 from sb3_agc.errors import AGCError
 from sb3_agc.files import exclusive
-from sb3_agc.search import PRESETS
+from sb3_agc.search import PRESETS, SearchConfig
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
@@ -89,7 +89,8 @@ def eval_command(
         for path in dict.fromkeys(outputs):
             locks.enter_context(exclusive(path))
         header = {"controller": controller, "search": dataclasses.asdict(config) if config else None, "settings": settings}
-        log = ResultsLog(jsonl, header, resume) if jsonl is not None else None
+        defaults = {"search": dataclasses.asdict(SearchConfig())}  # a file from before a setting existed, at its default
+        log = ResultsLog(jsonl, header, resume, defaults) if jsonl is not None else None
         done = log.done if log is not None else {}
         todo = [s for s in segments if s.name not in done]
         if done:

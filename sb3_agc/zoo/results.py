@@ -39,6 +39,13 @@ def data_identity(segments: list[Path | Segment]) -> dict[str, str]:
     return identity
 
 
+def with_defaults(stored, defaults):
+    """``stored`` with the keys it lacks, at every depth where both are dicts, taken from ``defaults``."""
+    if not isinstance(stored, dict) or not isinstance(defaults, dict):
+        return stored
+    return {**defaults, **{k: with_defaults(v, defaults.get(k)) for k, v in stored.items()}}
+
+
 class ResultsLog:
     """A JSON-lines file: one header line saying what is evaluated, then one line per finished segment.
 
@@ -48,12 +55,15 @@ class ResultsLog:
     :param path: the ``.jsonl`` file
     :param header: what is evaluated (controller and settings); a resumed file must hold the same
     :param resume: continue an existing file instead of refusing to touch it
+    :param defaults: header-shaped values that a key missing from a resumed file's header stands for: a setting added
+        after the file was written, at its default, still describes that file's evaluation
     """
 
-    def __init__(self, path: Path, header: dict, resume: bool = False):
+    def __init__(self, path: Path, header: dict, resume: bool = False, defaults: dict | None = None):
         self.path = Path(path)
         self.done: dict[str, dict] = {}
         header = json.loads(json.dumps(header, default=str))  # as it reads back
+        self.defaults = json.loads(json.dumps(defaults or {}, default=str))
         if self.path.is_dir():
             raise AGCError(f"{self.path}: is a folder, not a results file")
         exists = self.path.is_file() and self.path.stat().st_size > 0
@@ -74,7 +84,7 @@ class ResultsLog:
             records = None
         if records is None or not all(isinstance(r, dict) for r in records) or any("name" not in r for r in records[1:]):
             raise AGCError(f"{self.path}: not a results file written by agc-zoo eval")
-        if not records or records[0].get("header") != header:
+        if not records or with_defaults(records[0].get("header"), self.defaults) != header:
             raise AGCError(f"{self.path}: holds results of another evaluation; its header differs from this one's")
         if len(complete) < len(raw):
             with open(self.path, "r+b") as f:
