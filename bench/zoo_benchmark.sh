@@ -59,10 +59,10 @@ for name in AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/
 done
 
 planners=()
-# versioned preset names, so that each file says what it holds (the default, guided-mcts, is v8 since session 25; its
-# full-set file is not finished, so the table's planner rows are still v7 and v5, the AlphaGoControl rows' teacher); each call
-# resumes its file (a finished one is only read back) and refuses a file that holds another preset's settings
-for preset in ${PLANNERS:-guided-mcts-v7 guided-mcts-v5}; do
+# versioned preset names, so that each file says what it holds (the default, guided-mcts, is v8 since session 25; v7 the
+# default before it; v5 the AlphaGoControl rows' teacher); each call resumes its file (a finished one is only read back)
+# and refuses a file that holds another preset's settings
+for preset in ${PLANNERS:-guided-mcts-v8 guided-mcts-v7 guided-mcts-v5}; do
   json=$out/planning-eval/$preset.json
   agc-zoo eval "$preset" --data "$eval_data" --batch-size 10 --jsonl "$out/planning-eval/$preset.jsonl" --resume --json "$json"
   planners+=("$json")
