@@ -63,19 +63,18 @@ class ResultsLog:
         self.path = Path(path)
         self.done: dict[str, dict] = {}
         header = json.loads(json.dumps(header, default=str))  # as it reads back
-        self.defaults = json.loads(json.dumps(defaults or {}, default=str))
         if self.path.is_dir():
             raise AGCError(f"{self.path}: is a folder, not a results file")
         exists = self.path.is_file() and self.path.stat().st_size > 0
         if exists and not resume:
             raise AGCError(f"{self.path}: already holds results; pass --resume to continue it, or choose another file")
         if exists:
-            self._read(header)
+            self._read(header, json.loads(json.dumps(defaults or {}, default=str)))
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._write([{"header": header}])
 
-    def _read(self, header: dict) -> None:
+    def _read(self, header: dict, defaults: dict) -> None:
         raw = self.path.read_bytes()
         complete = raw[: raw.rfind(b"\n") + 1]  # everything up to the last full line
         try:
@@ -84,7 +83,7 @@ class ResultsLog:
             records = None
         if records is None or not all(isinstance(r, dict) for r in records) or any("name" not in r for r in records[1:]):
             raise AGCError(f"{self.path}: not a results file written by agc-zoo eval")
-        if not records or with_defaults(records[0].get("header"), self.defaults) != header:
+        if not records or with_defaults(records[0].get("header"), defaults) != header:
             raise AGCError(f"{self.path}: holds results of another evaluation; its header differs from this one's")
         if len(complete) < len(raw):
             with open(self.path, "r+b") as f:
