@@ -35,3 +35,20 @@ def test_probe_leaves_the_state_and_replays_one_action_sequence(model, segment_f
     assert np.ptp(sampled[0, -1]) > 0  # the branches drew their own tokens
     again, _ = model_bias.probe(task, 4, 3, np.random.default_rng(1))
     np.testing.assert_array_equal(again, expected)  # the expected-value path does not depend on the draws
+
+
+def test_response_stats_recover_the_sampled_plants_gain():
+    rng = np.random.default_rng(0)
+    expected = rng.standard_normal((300, 2))
+    sampled = 0.8 * expected[..., None] + 0.05 * rng.standard_normal((300, 2, 16))  # the plant answers 0.8 as much
+    s = model_bias.response_stats(expected, sampled)
+    np.testing.assert_allclose(s["slope"], 0.8, atol=0.01)
+    np.testing.assert_allclose(s["sampled"], 0.8 * s["expected"], atol=0.01)
+
+
+def test_a_kick_is_compared_on_common_token_draws(model, segment_files):
+    task = ControlTask.start(model, [read_segment(segment_files[0])])
+    still, same = model_bias.probe(task, 4, 3, np.random.default_rng(0), kick=np.zeros(4))
+    assert not still.any() and not same.any()  # no kick: every branch draws the same tokens and answers nothing
+    expected, sampled = model_bias.probe(task, 4, 3, np.random.default_rng(0), kick=np.array([0.3, 0.3, 0, 0]))
+    assert expected[0, -1] > 0.01 and sampled[0, -1].mean() > 0.01  # more steer, more lateral acceleration
