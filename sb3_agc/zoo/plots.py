@@ -70,8 +70,9 @@ def learning_curves(runs: dict[str, Path], out: Path, levels: dict[str, float] |
         axis.grid(alpha=0.3)
     by_steps.set_xscale("log")  # searched steps (thousands) and model-free steps (millions) on one axis
     handles, labels = by_steps.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    columns = min(len(labels), 5)
+    fig.legend(handles, labels, loc="lower center", ncol=columns, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.05 + 0.035 * -(-len(labels) // columns), 1, 1))  # room below for the legend's rows
     save_figure(fig, out)
     return out
 
