@@ -54,6 +54,16 @@ for algo in PPO SAC TD3; do
     zips+=("$models/$algo/residual-10x/TinyPhysics-v0.zip")
   fi
 done
+# AlphaZeroControl, and the paper's two ablations of its guided search (AlphaGoControl-paper with one part taken away;
+# the quickstart's plans need the PID's proposals and its closed loop), at the same rows
+train AlphaZeroControl/train a0c -n 100000000 --max-model-rows "$rows"
+zips+=("$models/AlphaZeroControl/train/TinyPhysics-v0.zip")
+for ablation in "no-sampling prior:uniform" "no-rollouts rollout:random guided_tree:False"; do
+  read -r name params <<<"$ablation"
+  # shellcheck disable=SC2086  # the params are separate words
+  train "AlphaGoControl/ablation-$name-train" agc -c AlphaGoControl-paper -n 100000000 --max-model-rows "$rows" -params $params
+  zips+=("$models/AlphaGoControl/ablation-$name-train/TinyPhysics-v0.zip")
+done
 for name in AlphaZeroControl AlphaGoControl/ablation-no-sampling AlphaGoControl/ablation-no-rollouts PPO/synthetic SAC/synthetic; do
   if [ -f "$models/$name/TinyPhysics-v0.zip" ]; then zips+=("$models/$name/TinyPhysics-v0.zip"); fi  # synthetic-trained
 done

@@ -1,0 +1,25 @@
+action_variance: 0.1
+batch_size: 10000
+buffer_size: 100000
+dirichlet_alpha: 0.5
+ent_coef: 0.001
+episode_steps: 200
+eval_freq: 20000
+exploration_weight: 0.1
+gamma: 0.99
+guided_tree: false
+l2_coef: 0.0001
+learning_rate: 0.001
+mcts_depth: 3
+mcts_simulations: 10
+n_envs: 1
+n_epochs: 10
+n_timesteps: 10000000
+n_workers: 100
+policy: MlpPolicy
+policy_kwargs: dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-2)
+rollout: random
+temperature: 1.0
+vf_coef: 0.5
+widening_alpha: 0.5
+widening_k: 2

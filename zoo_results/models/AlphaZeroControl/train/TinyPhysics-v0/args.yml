@@ -1,0 +1,16 @@
+algo: AlphaZeroControl
+conf_file: null
+data: ../shared/data/train
+eval_data: ../shared/data/eval
+eval_segs: 100
+max_model_rows: 1851920
+model_rows: 1852100
+n_timesteps: 10000000
+params: []
+save_freq: null
+seed: 0
+stopped_at_budget: true
+synthetic: 0
+total_timesteps: 58220
+trained_agent: null
+wall_s: 3413.4045993000036
