@@ -2,11 +2,11 @@
 
     python bench/actor_drift.py MODEL.zip [MODEL.zip ...] [--data DIR] [--num-segs 8] [--model ONNX] [--algo SAC]
 
-For each saved model (its algorithm read off its path, or ``--algo``), on the segments of ``--data``: on the PID's own
-closed loop, the rms of the policy's deterministic action minus the PID's (both within the steer range) and the share
-of its actions at the steer limit; then in the policy's own closed loop, its official total and jerk costs and the rms
-of its steer change per control step, with the PID's own beside it. A model's observations go through the
-VecNormalize statistics saved beside it, as ``agc-zoo eval`` plays it.
+For each saved baseline model (PPO, SAC or TD3; its algorithm read off its path, or ``--algo``), on the segments of
+``--data``: on the PID's own closed loop, the rms of the policy's deterministic action minus the PID's (both within
+the steer range) and the share of its actions at the steer limit; then in the policy's own closed loop, its official
+total and jerk costs and the rms of its steer change per control step, with the PID's own beside it. A model's
+observations go through the VecNormalize statistics saved beside it, as ``agc-zoo eval`` plays it.
 
 The SAC ladder's stage ends (``zoo_results/README.md``) are in git history; each stage's model is read back with
 ``git show COMMIT:zoo_results/models/SAC/residual-10x/in-progress/TinyPhysics-v0.zip > DIR/TinyPhysics-v0.zip``, and
@@ -43,11 +43,11 @@ def steer_change(physics: PhysicsModel, segments: list[Segment], make_controller
     return results, float(np.sqrt(np.mean(np.diff(steers, axis=1) ** 2)))
 
 
-def drift(physics: PhysicsModel, segments: list[Segment], act: Callable, warmup_steers: bool = False) -> dict[str, float]:
-    """The figures above for the policy ``act`` (observations to actions)."""
+def drift(physics: PhysicsModel, segments: list[Segment], act: Callable) -> dict[str, float]:
+    """The figures above for the policy ``act`` (observations to actions, without warm-up steer estimates)."""
     obs, expert = pid_rollouts(physics, segments)
     action = act(obs)
-    results, change = steer_change(physics, segments, lambda sim: PolicyController(sim, act, warmup_steers))
+    results, change = steer_change(physics, segments, lambda sim: PolicyController(sim, act))
     return {
         "rms_from_pid": float(np.sqrt(np.mean((action - np.clip(expert, *STEER_RANGE)) ** 2))),
         "at_limit": float(np.mean(np.abs(action) >= STEER_RANGE[1] - 1e-6)),
@@ -75,8 +75,9 @@ def main() -> None:
         for path in args.models:
             learner = load_trained(path, args.algo)
             steps = json.loads(zipfile.ZipFile(path).read("data"))["num_timesteps"]
-            act = policy_function(learner, saved_normalization(path))
-            d = drift(physics, segments, act, shows_warmup_steers(learner))
+            if shows_warmup_steers(learner):  # the PID's states are observed as the baselines see them
+                raise AGCError(f"{path}: trained on warm-up steer estimates; this bench reads PPO, SAC and TD3 models")
+            d = drift(physics, segments, policy_function(learner, saved_normalization(path)))
             print(
                 f"{steps:,} | {d['rms_from_pid']:.3f} | {d['at_limit']:.3f} | {d['total_cost']:.2f} | {d['jerk_cost']:.2f}"
                 f" | {d['steer_change']:.4f}",
