@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 from conftest import DATA_DIR, MODEL_PATH
 
+from sb3_agc.zoo.results import machine
+
 AGC_ZOO = shutil.which("agc-zoo", path=os.path.dirname(sys.executable))
 GOOD = "00000.csv"  # sorted before the bad file, so the error must name the bad one, not the first
 BAD = "00001.csv"
@@ -145,8 +147,9 @@ def test_good_eval_writes_json(tmp_path, reference):
             assert s[key] == pytest.approx(reference["pid"][s["name"]][key], rel=1e-9)
     for key in ("lataccel_cost", "jerk_cost", "total_cost"):
         assert payload["mean"][key] == pytest.approx(sum(s[key] for s in payload["segments"]) / 2)
-    stats = {"wall_s", "model_calls", "model_rows", "rows_per_step", "rows_segments", "resumed_segments"}
+    stats = {"wall_s", "model_calls", "model_rows", "rows_per_step", "rows_segments", "resumed_segments", "machine"}
     assert set(payload["stats"]) == stats and payload["stats"]["rows_segments"] == 2
+    assert payload["stats"]["machine"] == machine()
     assert payload["stats"]["wall_s"] > 0
     assert payload["stats"]["model_rows"] == 2 * 480
 

@@ -10,6 +10,9 @@ import pytest
 from agc_zoo.main import app
 from typer.testing import CliRunner
 
+from sb3_agc.zoo.report import BUDGET
+from sb3_agc.zoo.results import machine
+
 runner = CliRunner()
 IMAGE = re.compile(r'<img alt="[^"]*" src="data:image/png;base64,([A-Za-z0-9+/=]+)">')
 PROBE = (
@@ -37,6 +40,10 @@ def test_report_is_self_contained(report):
     assert not re.search(r"(href|src)=\"(?!data:)", page) and "@import" not in page and "url(" not in page
     rows = re.findall(r"<tr><td>(\w+)</td><td>3</td>", page)
     assert rows == ["pid", "zero"]
+    # each row's budget beside its costs: a controller does not train, and its evaluation ran here
+    assert "<th>total_cost</th>" + "".join(f"<th>{c}</th>" for c in BUDGET) + "</tr>" in page
+    budget = r"<td>1.200</td><td>[\d.]+</td><td>" + re.escape(machine()) + "</td></tr>"
+    assert len(re.findall(r"<td></td><td></td><td></td><td></td>" + budget, page)) == 2
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="needs Debian's chromium package")

@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.segments import Segment
+from sb3_agc.zoo.results import machine
 from sb3_agc.zoo.training import next_run_folder, parse_params, read_config, split_segments
 
 runner = CliRunner()
@@ -65,7 +66,7 @@ def test_train_writes_the_rl_zoo3_layout(trained, algo):
         assert (run / name).is_file(), name
     config = yaml.safe_load((run / "TinyPhysics-v0" / "config.yml").read_text())
     args = yaml.safe_load((run / "TinyPhysics-v0" / "args.yml").read_text())
-    assert config["n_timesteps"] == 16 and args["seed"] == 0 and args["model_rows"] > 0
+    assert config["n_timesteps"] == 16 and args["seed"] == 0 and args["model_rows"] > 0 and args["machine"] == machine()
     assert len(np.load(run / "evaluations.npz")["timesteps"]) >= 1
 
 
@@ -103,6 +104,24 @@ def test_eval_and_compare_trained_models(trained, tmp_path, reference, segment_f
     # the evaluation's own budget: a policy steps the simulator once per step (480 rows over 400 control steps)
     assert [float(r["eval rows/step"]) for r in rows] == [1.2] * 4
     assert "| pid |" in prefix.with_suffix(".md").read_text()
+    # where each figure was measured: the training run's machine, from its args.yml, and the evaluation's
+    assert [r["train machine"] for r in rows] == ["", machine(), machine(), ""]
+    assert [r["eval machine"] for r in rows] == [machine()] * 4
+
+    # Records from before agc-zoo kept the machine name it only through --machine.
+    old_json, old_run = tmp_path / "unrecorded.json", tmp_path / "unrecorded" / "ppo"
+    payload = json.loads(out.read_text())
+    del payload["stats"]["machine"]
+    old_json.write_text(json.dumps(payload))
+    shutil.copytree(ppo.parent, old_run)
+    record = old_run / "TinyPhysics-v0" / "args.yml"
+    record.write_text(yaml.safe_dump({k: v for k, v in yaml.safe_load(record.read_text()).items() if k != "machine"}))
+    for named, shown in [([], "not recorded"), (["--machine", "a 2-core box"], "a 2-core box")]:
+        args = ["compare", str(old_json), str(old_run / "TinyPhysics-v0.zip"), "--num-segs", "2", "--out", str(prefix), *named]
+        result = runner.invoke(app, args, catch_exceptions=False)
+        assert result.exit_code == 0, result.output
+        rows_old = list(csv.DictReader(open(prefix.with_suffix(".csv"))))
+        assert [(r["train machine"], r["eval machine"]) for r in rows_old] == [("", shown), (shown, machine())]
 
     # Saved results travel with their data: the same segments in another folder are the same data.
     other, copy, changed = tmp_path / "other", tmp_path / "copy", tmp_path / "changed"
@@ -165,7 +184,10 @@ def test_challenge_export_gives_the_same_costs(trained, tmp_path):
 
 
 def test_continue_training_from_a_saved_model(trained, tmp_path):
-    first = trained / "logs" / "ppo" / "TinyPhysics-v0_1"
+    first = tmp_path / "first"  # a copy, trained elsewhere by its record
+    shutil.copytree(trained / "logs" / "ppo" / "TinyPhysics-v0_1", first)
+    record = first / "TinyPhysics-v0" / "args.yml"
+    record.write_text(yaml.safe_dump({**yaml.safe_load(record.read_text()), "machine": "elsewhere"}))
     args = ["train", "ppo", "-n", "16", "-i", str(first / "TinyPhysics-v0.zip"), "--log-folder", str(tmp_path)]
     args += ["--eval-segs", "2", "--synthetic", "2", "-params", *TINY["PPO"]]
     result = runner.invoke(app, args, catch_exceptions=False)
@@ -174,10 +196,11 @@ def test_continue_training_from_a_saved_model(trained, tmp_path):
     after = yaml.safe_load((tmp_path / "ppo" / "TinyPhysics-v0_1" / "TinyPhysics-v0" / "args.yml").read_text())
     assert before["total_timesteps"] == 16 and after["total_timesteps"] == 32  # counts on from the saved steps
     assert after["model_rows"] > before["model_rows"] and after["trained_agent"].endswith("TinyPhysics-v0.zip")
+    assert after["machine"] == f"elsewhere, then {machine()}"  # the record names every machine the model trained on
 
     missing = runner.invoke(app, ["train", "ppo", "-i", str(tmp_path / "nope.zip"), "--log-folder", str(tmp_path)])
     assert missing.exit_code != 0 and "no such saved model" in str(missing.exception)
-    agc = str(first / "TinyPhysics-v0.zip").replace("ppo", "alphagocontrol")
+    agc = str(trained / "logs" / "alphagocontrol" / "TinyPhysics-v0_1" / "TinyPhysics-v0.zip")
     wrong = runner.invoke(app, [*args[:5], agc, *args[6:]])
     assert wrong.exit_code != 0 and "cannot continue it as PPO" in str(wrong.exception)
     assert sorted(p.name for p in (tmp_path / "ppo").iterdir()) == ["TinyPhysics-v0_1"]  # failed runs leave nothing

@@ -3,6 +3,8 @@
 import csv
 import json
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
@@ -19,17 +21,38 @@ from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import algo_from_path, make_factory, training_record
-from sb3_agc.zoo.results import data_identity, rows_per_step
+from sb3_agc.zoo.report import BUDGET, cell
+from sb3_agc.zoo.results import data_identity, machine, rows_per_step
 
-HEADER = [
-    "controller",
-    *(f"{c} {s}" for c in COSTS for s in ("mean", "std")),
-    "train env steps",
-    "train model rows",
-    "train wall s",
-    "eval rows/step",
-    "eval s",
+HEADER = ["controller", *(f"{c} {s}" for c in COSTS for s in ("mean", "std")), *BUDGET]
+MachineOption = Annotated[
+    str | None,
+    typer.Option(
+        "--machine",
+        help="The machine to name for a trained model's record or an eval --json file that names none (one written "
+        "before agc-zoo recorded it); without it, such a cell reads 'not recorded'.",
+    ),
 ]
+
+
+@dataclass
+class Saved:
+    """An ``agc-zoo eval --json`` file's label, results, wall time ("" when part of it was resumed from an earlier run,
+    whose time the file does not keep) and machine (None for a file written before agc-zoo recorded it)."""
+
+    label: str
+    results: list[dict]
+    wall: float | str
+    machine: str | None
+
+
+@dataclass
+class Row:
+    """One entry's label, its results on the compared segments and its ``BUDGET`` cells."""
+
+    label: str
+    results: list[dict]
+    budget: list
 
 
 def label_of(entry: str) -> str:
@@ -45,10 +68,9 @@ def label_of(entry: str) -> str:
     return algo if folder.lower() == algo.lower() or folder.startswith(ENV_ID) else f"{algo} ({folder})"
 
 
-def saved_results(path: str, segments: list, identity: dict[str, str]) -> tuple[str, list[dict], float | str]:
-    """An ``agc-zoo eval --json`` file's label, its results on ``segments`` (in their order) and its wall time ("" when
-    part of it was resumed from an earlier run, whose time the file does not keep); refused unless it holds every one
-    of the segments, evaluated on the same content (``identity``, by name)."""
+def saved_results(path: str, segments: list, identity: dict[str, str]) -> Saved:
+    """An ``agc-zoo eval --json`` file's results on ``segments`` (in their order); refused unless it holds every one of
+    the segments, evaluated on the same content (``identity``, by name)."""
     try:
         payload = json.loads(Path(path).read_text())
         controller, by_name = payload["controller"], {r["name"]: r for r in payload["segments"]}
@@ -65,7 +87,60 @@ def saved_results(path: str, segments: list, identity: dict[str, str]) -> tuple[
         raise AGCError(f"{path}: evaluated on other data: {len(changed)} of the segments differ, {changed[0]} first")
     stats = payload.get("stats", {})
     wall = stats.get("wall_s", "") if not stats.get("resumed_segments") else ""
-    return label_of(controller), [by_name[s.name] for s in segments], wall
+    return Saved(label_of(controller), [by_name[s.name] for s in segments], wall, stats.get("machine"))
+
+
+def prepare(entries: list[str], segments: list) -> list[Saved | Callable]:
+    """Each entry's saved results (an eval --json file's, checked against ``segments``) or its controller factory:
+    bad entries fail here, before any simulation."""
+    identity = data_identity(segments) if any(e.endswith(".json") for e in entries) else {}
+    return [saved_results(e, segments, identity) if e.endswith(".json") else make_factory(e) for e in entries]
+
+
+def training_budget(entry: str, unrecorded: str) -> list:
+    """A trained model's env steps, model rows, wall seconds and machine, from its run's ``args.yml``; blanks for
+    anything that does not train."""
+    if not entry.endswith(".zip"):
+        return ["", "", "", ""]
+    record = training_record(Path(entry))
+    steps = next((record[k] for k in ("total_timesteps", "interrupted_at", "n_timesteps") if k in record), "")
+    return [steps, record.get("model_rows", ""), record.get("wall_s", ""), record.get("machine", unrecorded)]
+
+
+def evaluate_entries(
+    entries: list[str],
+    prepared: list[Saved | Callable],
+    segments: list,
+    physics: PhysicsModel,
+    batch_size: int,
+    unrecorded: str | None,
+    keep: Callable[[str], Callable | None] = lambda label: None,
+) -> list[Row]:
+    """Every entry's row: saved results as they are, anything else simulated here on ``segments``.
+
+    :param prepared: what :func:`prepare` gave for ``entries``
+    :param unrecorded: the machine named for a record that names none (None: "not recorded")
+    :param keep: an entry's label -> the ``on_batch`` callback its simulation runs, if any
+    """
+    unrecorded = unrecorded or "not recorded"
+    here = machine()
+    rows = []
+    with progress_bar() as progress:
+        for entry, ready in zip(entries, prepared, strict=True):
+            if isinstance(ready, Saved):
+                per_step = rows_per_step(ready.results)[0]  # none for a file whose lines predate the segments' rows
+                budget = ["", "", "", "", "" if per_step is None else per_step, ready.wall, ready.machine or unrecorded]
+                rows.append(Row(ready.label, ready.results, budget))
+                continue
+            label = label_of(entry)
+            task = progress.add_task(label, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
+            start = time.perf_counter()
+            on_step = lambda n, t=task: progress.advance(t, n)  # noqa: E731
+            results = evaluate(physics, segments, ready, batch_size, keep(label), on_step)
+            wall = time.perf_counter() - start
+            budget = [*training_budget(entry, unrecorded), rows_per_step(results)[0], wall, here]
+            rows.append(Row(label, results, budget))
+    return rows
 
 
 def compare_command(
@@ -75,48 +150,24 @@ def compare_command(
     num_segs: NumSegsOption = None,
     out: Annotated[Path, typer.Option(help="Writes OUT.md and OUT.csv.")] = Path("zoo_results/compare"),
     batch_size: BatchSizeOption = 256,
+    unrecorded: MachineOption = None,
 ) -> None:
     """Evaluate every entry on the same segments and write one markdown and CSV table."""
     md, table_csv = out.with_suffix(".md"), out.with_suffix(".csv")
     for path in (md, table_csv):
         check_writable(path)
     segments = resolve_segments(data, num_segs)
-    # Bad entries fail before any simulation.
-    json_entries = [e for e in entries if e.endswith(".json")]
-    identity = data_identity(segments) if json_entries else {}
-    saved = {e: saved_results(e, segments, identity) for e in json_entries}
-    factories = [None if e in saved else make_factory(e) for e in entries]
+    prepared = prepare(entries, segments)
     physics = PhysicsModel(resolve_model(model))
-
     rows = []
-    with progress_bar() as progress:
-        for entry, factory in zip(entries, factories, strict=True):
-            if entry in saved:
-                label, results, wall = saved[entry]
-                budget = ["", "", ""]
-            else:
-                task = progress.add_task(entry, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
-                start = time.perf_counter()
-                results = evaluate(physics, segments, factory, batch_size, on_step=lambda n, t=task: progress.advance(t, n))
-                wall = time.perf_counter() - start
-                record = training_record(Path(entry)) if entry.endswith(".zip") else {}
-                label = label_of(entry)
-                budget = [
-                    next((record[k] for k in ("total_timesteps", "interrupted_at", "n_timesteps") if k in record), ""),
-                    record.get("model_rows", ""),
-                    record.get("wall_s", ""),
-                ]
-            stats = [f(np.array([r[c] for r in results])) for c in COSTS for f in (np.mean, np.std)]
-            per_step = rows_per_step(results)[0]  # none for a saved file whose lines predate the segments' rows
-            rows.append([label, *stats, *budget, "" if per_step is None else per_step, wall])
+    for row in evaluate_entries(entries, prepared, segments, physics, batch_size, unrecorded):
+        stats = [f(np.array([r[c] for r in row.results])) for c in COSTS for f in (np.mean, np.std)]
+        rows.append([row.label, *stats, *row.budget])
 
     table = Table(title=f"{len(segments)} segments")
     for column in HEADER:
         table.add_column(column, justify="left" if column == "controller" else "right")
-    formatted = [
-        [cell if isinstance(cell, str) else f"{cell:.3f}" if isinstance(cell, float) else str(cell) for cell in row]
-        for row in rows
-    ]
+    formatted = [[cell(value) for value in row] for row in rows]
     for row in formatted:
         table.add_row(*row)
     console.print(table)

@@ -2,6 +2,7 @@
 
 import contextlib
 import dataclasses
+import os
 import time
 from pathlib import Path
 from typing import Annotated
@@ -23,7 +24,7 @@ from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.distributed import evaluate_on_ray
 from sb3_agc.zoo.evaluation import make_factory, search_config
 from sb3_agc.zoo.report import COSTS
-from sb3_agc.zoo.results import ResultsLog, data_identity, rows_per_step
+from sb3_agc.zoo.results import ResultsLog, data_identity, machine, rows_per_step
 from sb3_agc.zoo.training import parse_params
 
 DataOption = Annotated[
@@ -120,6 +121,8 @@ def eval_command(
         per_step, counted = rows_per_step(results)  # this run's segments and those of a resumed file that kept theirs
         stats = {"wall_s": wall, **counts, "rows_per_step": per_step, "rows_segments": counted}
         stats["resumed_segments"] = len(segments) - len(todo)
+        cluster = (ray_address or os.environ.get("RAY_ADDRESS")) if ray else None
+        stats["machine"] = f"Ray cluster at {cluster}" if cluster else machine()
         budget = "-" if per_step is None else f"{per_step:.0f}"
         table = Table(title=f"{controller} on {len(results)} segments")
         for column in ("controller", "segments", "lataccel_cost", "jerk_cost", "total_cost", "rows/step", "wall s"):

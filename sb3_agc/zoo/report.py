@@ -12,6 +12,16 @@ import numpy as np
 from sb3_agc.zoo.plots import Trace, histogram_figure, save_figure, trajectory_figure
 
 COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
+# What an entry cost and where: its training (blank for what does not train) and this evaluation.
+BUDGET = (
+    "train env steps",
+    "train model rows",
+    "train wall s",
+    "train machine",
+    "eval rows/step",
+    "eval s",
+    "eval machine",
+)
 STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
 table { border-collapse: collapse; margin: 1em 0; }
@@ -29,29 +39,43 @@ def png_data_uri(fig) -> str:
     return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode()
 
 
-def aggregate(results: dict[str, list[dict]]) -> list[list[str]]:
-    """One row per controller: segments, then each cost's mean and std."""
+def cell(value) -> str:
+    """A table cell: floats to three decimals, nothing for None."""
+    return "" if value is None else f"{value:.3f}" if isinstance(value, float) else str(value)
+
+
+def aggregate(results: dict[str, list[dict]], budgets: dict[str, list]) -> list[list[str]]:
+    """One row per controller: segments, each cost's mean and std, then its ``BUDGET`` cells, if any."""
     rows = []
     for label, segments in results.items():
         cells = [label, str(len(segments))]
         for key in COSTS:
             values = np.array([s[key] for s in segments])
             cells.append(f"{values.mean():.3f} ± {values.std():.3f}")
-        rows.append(cells)
+        rows.append(cells + [cell(value) for value in budgets.get(label, [])])
     return rows
 
 
-def write_report(out: Path, results: dict[str, list[dict]], traces: dict[str, dict[str, Trace]], meta: str) -> Path:
+def write_report(
+    out: Path,
+    results: dict[str, list[dict]],
+    traces: dict[str, dict[str, Trace]],
+    meta: str,
+    budgets: dict[str, list] | None = None,
+) -> Path:
     """Write the page.
 
     :param results: controller label -> its per-segment costs (``{"name", "lataccel_cost", ...}``)
     :param traces: sample segment name -> controller label -> its trajectory
     :param meta: one line on what was run (data, segments, command)
+    :param budgets: controller label -> its ``BUDGET`` cells (training and evaluation cost, and their machines)
     """
     esc = html.escape
+    budgets = budgets or {}
     histograms = png_data_uri(histogram_figure({k: [s["total_cost"] for s in v] for k, v in results.items()}))
-    header = "".join(f"<th>{esc(c)}</th>" for c in ("controller", "segments", *COSTS))
-    body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in aggregate(results))
+    columns = ("controller", "segments", *COSTS, *(BUDGET if budgets else ()))
+    header = "".join(f"<th>{esc(c)}</th>" for c in columns)
+    body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in aggregate(results, budgets))
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8"><title>sb3-agc report</title>',

@@ -4,9 +4,12 @@ import dataclasses
 import hashlib
 import json
 import os
+import platform
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
+import torch as th
 
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX
@@ -21,6 +24,15 @@ def rows_per_step(results: list[dict]) -> tuple[float | None, int]:
     if not counted:
         return None, 0
     return sum(counted) / (len(counted) * (COST_END_IDX - CONTROL_START_IDX)), len(counted)
+
+
+def machine() -> str:
+    """The machine a figure is measured on, as the tables name it: its architecture, the CPUs this process may use and
+    its GPUs (``"x86_64, 2 CPUs, no GPU"``, ``"x86_64, 16 CPUs, NVIDIA H100 80GB HBM3"``)."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    names = Counter(th.cuda.get_device_name(i) for i in range(th.cuda.device_count())) if th.cuda.is_available() else {}
+    gpus = ", ".join(name if n == 1 else f"{n} x {name}" for name, n in names.items()) or "no GPU"
+    return f"{platform.machine()}, {cpus} CPU{'s' * (cpus != 1)}, {gpus}"
 
 
 def data_identity(segments: list[Path | Segment]) -> dict[str, str]:

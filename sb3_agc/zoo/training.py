@@ -41,6 +41,7 @@ from sb3_agc.zoo.baselines import (
 from sb3_agc.zoo.checkpoints import Checkpoints, restore, running_statistics
 from sb3_agc.zoo.evaluation import load_saved, training_record
 from sb3_agc.zoo.registry import canonical, check_hyperparameters, get_algo, hyperparameters
+from sb3_agc.zoo.results import machine as this_machine
 
 # The configs shipped in the package (the checkout's top-level configs/ links to them).
 CONFIGS = importlib.resources.files("sb3_agc") / "configs"
@@ -271,6 +272,7 @@ class Run:
     :param args: the command's options, recorded in ``args.yml`` with the budget
     :param rows_before: model rows spent before this run, by the runs it continues (read when it is built)
     :param wall_before: wall seconds likewise
+    :param machine: what the run trains on, recorded in ``args.yml``; a continued run's names the earlier runs' too
     """
 
     algo: str
@@ -286,6 +288,7 @@ class Run:
     args: dict[str, Any] = field(default_factory=dict)
     rows_before: int = 0
     wall_before: float = 0.0
+    machine: str = field(default_factory=this_machine)
     callbacks: list[BaseCallback] = field(default_factory=list)
     model: BaseAlgorithm | None = None
     kwargs: dict[str, Any] = field(default_factory=dict)
@@ -394,12 +397,16 @@ class Run:
         # The replayed episode's rows are the checkpoint's, already in its budget.
         self.rows_before = int(budget.get("model_rows", 0)) - self.physics.rows
         self.wall_before = float(budget.get("wall_s", 0.0))
+        before = budget.get("machine")
+        if before and not before.endswith(self.machine):
+            self.machine = f"{before}, then {self.machine}"
         return model
 
     def budget(self) -> dict[str, Any]:
-        """The budget so far, the continued runs' included: env steps, wall seconds and training model rows."""
+        """The budget so far, the continued runs' included: env steps, wall seconds, training model rows and the
+        machines they were spent on."""
         wall, rows = self.wall_before + time.perf_counter() - self.started, self.rows_before + self.physics.rows
-        return {"total_timesteps": self.model.num_timesteps, "wall_s": wall, "model_rows": rows}
+        return {"total_timesteps": self.model.num_timesteps, "wall_s": wall, "model_rows": rows, "machine": self.machine}
 
     @property
     def stopped_at_budget(self) -> bool:
