@@ -2,6 +2,8 @@
 
 import base64
 import json
+import os
+import platform
 import re
 import shutil
 import subprocess
@@ -11,7 +13,7 @@ from agc_zoo.main import app
 from typer.testing import CliRunner
 
 from sb3_agc.zoo.report import BUDGET
-from sb3_agc.zoo.results import machine
+from sb3_agc.zoo.results import cpu_name, machine
 
 runner = CliRunner()
 IMAGE = re.compile(r'<img alt="[^"]*" src="data:image/png;base64,([A-Za-z0-9+/=]+)">')
@@ -71,3 +73,28 @@ def test_report_reuses_an_eval_json_and_refuses_one_on_other_segments(tmp_path):
     assert len(IMAGE.findall(page)) == 1 + 1  # the histograms, and the live entry's trajectory on one segment
     result = runner.invoke(app, ["report", str(saved), "--num-segs", "4", "--out", str(tmp_path / "r.html")])
     assert result.exit_code != 0 and "has no results for 1 of the segments" in str(result.exception)
+
+
+@pytest.mark.parametrize(
+    "cpuinfo, name",
+    [
+        # the first processor's block names the CPU; the widest vector instructions follow it
+        (
+            "processor\t: 0\nmodel name\t: AMD EPYC\nflags\t\t: sse2 avx2 avx512f\n\nprocessor\t: 1\nmodel name\t: other\n",
+            "AMD EPYC (AVX-512)",
+        ),
+        ("model name : Intel(R) Xeon(R) CPU\nflags : sse2 avx avx2\n", "Intel(R) Xeon(R) CPU (AVX2)"),
+        ("model name : Old CPU\nflags : sse2\n", "Old CPU"),
+        ("processor : 0\nFeatures : fp asimd\n", ""),  # an ARM cpuinfo names no model: the architecture says enough
+    ],
+)
+def test_cpu_name_reads_the_model_and_its_vector_width(tmp_path, cpuinfo, name):
+    path = tmp_path / "cpuinfo"
+    path.write_text(cpuinfo)
+    assert cpu_name(path) == name
+
+
+def test_machine_names_the_cpu_and_counts_what_this_process_may_use(tmp_path):
+    assert cpu_name(tmp_path / "missing") == platform.processor()
+    cpus = len(os.sched_getaffinity(0))
+    assert machine().startswith(f"{platform.machine()} {cpu_name()}".strip() + f", {cpus} CPU")

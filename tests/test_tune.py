@@ -15,6 +15,7 @@ from sb3_agc.errors import AGCError
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.sim.segments import read_segment
 from sb3_agc.zoo.evaluation import make_factory
+from sb3_agc.zoo.results import machine
 
 runner = CliRunner()
 TINY = ["n_envs:2", "n_steps:8", "batch_size:16", "eval_freq:10000", "policy_kwargs:dict(net_arch=[16])"]
@@ -60,6 +61,7 @@ def test_a_study_scores_its_trials_on_held_back_training_segments_and_resumes(tm
     best = min(trials, key=lambda t: float(t["total_cost"]))
     assert entry["learning_rate"] == pytest.approx(float(best["learning_rate"])) and entry["n_steps"] == 8
     assert text.startswith("# Tuned by: ") and f"best: trial {best['trial']}," in text
+    assert f"Machine: {machine()}." in text  # the search's budget, with what it was spent on
 
 
 @pytest.mark.parametrize(

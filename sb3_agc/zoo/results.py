@@ -26,13 +26,31 @@ def rows_per_step(results: list[dict]) -> tuple[float | None, int]:
     return sum(counted) / (len(counted) * (COST_END_IDX - CONTROL_START_IDX)), len(counted)
 
 
+def cpu_name(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The CPU's model name and its widest vector instructions (``"AMD EPYC (AVX-512)"``), which onnxruntime picks its
+    kernels by: their float rounding can flip a sampled token, so costs are exact only between like CPUs. Empty where
+    the system does not say."""
+    try:
+        first = cpuinfo.read_text().split("\n\n")[0]
+    except OSError:
+        return platform.processor()
+    fields = dict(line.split(":", 1) for line in first.splitlines() if ":" in line)
+    fields = {key.strip(): value.strip() for key, value in fields.items()}
+    flags = set(fields.get("flags", "").split())
+    isa = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else ""
+    name = fields.get("model name", "")
+    return f"{name} ({isa})" if name and isa else name or isa
+
+
 def machine() -> str:
-    """The machine a figure is measured on, as the tables name it: its architecture, the CPUs this process may use and
-    its GPUs (``"x86_64, 2 CPUs, no GPU"``, ``"x86_64, 16 CPUs, NVIDIA H100 80GB HBM3"``)."""
+    """The machine a figure is measured on, as the tables name it: its architecture and CPU (:func:`cpu_name`), the CPUs
+    this process may use and its GPUs (``"x86_64 AMD EPYC (AVX-512), 2 CPUs, no GPU"``, ``"x86_64 Intel(R) Xeon(R)
+    Platinum 8480+ (AVX-512), 16 CPUs, NVIDIA H100 80GB HBM3"``)."""
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     names = Counter(th.cuda.get_device_name(i) for i in range(th.cuda.device_count())) if th.cuda.is_available() else {}
     gpus = ", ".join(name if n == 1 else f"{n} x {name}" for name, n in names.items()) or "no GPU"
-    return f"{platform.machine()}, {cpus} CPU{'s' * (cpus != 1)}, {gpus}"
+    cpu = " ".join(part for part in (platform.machine(), cpu_name()) if part)
+    return f"{cpu}, {cpus} CPU{'s' * (cpus != 1)}, {gpus}"
 
 
 def data_identity(segments: list[Path | Segment]) -> dict[str, str]:

@@ -8,8 +8,6 @@ lives in an SQLite file, so a killed search resumes where it stopped.
 
 import csv
 import math
-import os
-import platform
 import shutil
 import time
 from collections.abc import Callable
@@ -28,6 +26,7 @@ from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.zoo.evaluation import policy_results
 from sb3_agc.zoo.registry import canonical
+from sb3_agc.zoo.results import machine
 from sb3_agc.zoo.training import Run
 
 GAMMAS = [0.9, 0.95, 0.98, 0.99]
@@ -182,7 +181,7 @@ def write_results(study: optuna.Study, tuning: Tuning, command: str) -> tuple[Pa
         f"# Tuned by: {command}",
         f"# {len(done)} finished trials (TPE, seed {tuning.seed}), each trained within {tuning.max_model_rows:,} model rows",
         f"# on {trained} training segments and scored on {scored} held-back training segments; best: trial {best.number},",
-        f"# total cost {best.value:.2f} there. Machine: {platform.machine()}, {os.cpu_count()} cores.",
+        f"# total cost {best.value:.2f} there. Machine: {machine()}.",
     ]
     text = "\n".join(header) + "\n" + yaml.safe_dump({ENV_ID: entry}, sort_keys=False)
     path = tuning.folder / "best.yml"
