@@ -78,5 +78,8 @@ for preset in ${PLANNERS:-guided-mcts-v8 guided-mcts-v7 guided-mcts-v5}; do
   planners+=("$json")
 done
 
-agc-zoo compare pid zero "${planners[@]}" "${zips[@]}" --data "$eval_data" --out "$out/compare-eval"
-agc-zoo report pid zero "${planners[@]}" "${zips[@]}" --data "$eval_data" --out "$out/report.html"
+# The committed models and planner files from before session 33 name no machine: they all ran on the 2-core machine
+# that zoo_results/README.md describes. Anything this script trains or evaluates records its own.
+unrecorded=${UNRECORDED_MACHINE:-x86_64, 2 CPUs, no GPU}
+agc-zoo compare pid zero "${planners[@]}" "${zips[@]}" --data "$eval_data" --machine "$unrecorded" --out "$out/compare-eval"
+agc-zoo report pid zero "${planners[@]}" "${zips[@]}" --data "$eval_data" --machine "$unrecorded" --out "$out/report.html"
