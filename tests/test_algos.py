@@ -6,10 +6,11 @@ import sys
 
 import numpy as np
 import pytest
+import torch as th
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_agc.algos import AlphaGoControl, AlphaZeroControl
-from sb3_agc.envs import TinyPhysicsVecEnv
+from sb3_agc.envs import EPISODE_STEPS, TinyPhysicsVecEnv
 from sb3_agc.errors import AGCError
 from sb3_agc.zoo import ALGOS, canonical, get_algo
 
@@ -34,24 +35,28 @@ def saved(env, tmp_path_factory):
     folder = tmp_path_factory.mktemp("models")
     obs = env.reset()
     np.save(folder / "obs.npy", obs)
-    predictions = {}
+    predictions, updated = {}, {}
     for name in ALGOS:
         model = get_algo(name)("MlpPolicy", env, seed=0, **TINY[name])
+        before = {key: value.clone() for key, value in model.policy.state_dict().items()}
         model.learn(16)
         assert model.num_timesteps >= 16, name
+        after = model.policy.state_dict()
+        updated[name] = [key for key, value in before.items() if not th.equal(value, after[key])]
         predictions[name], _ = model.predict(obs, deterministic=True)
         model.save(folder / f"{name}.zip")
-    return folder, predictions
+    return folder, predictions, updated
 
 
 @pytest.mark.parametrize("name", list(ALGOS))
 def test_trains_and_predicts(saved, name):
     actions = saved[1][name]
-    assert actions.shape == (2, 1) and np.isfinite(actions).all()
+    assert actions.shape == (2, 1) and np.isfinite(actions).all() and (np.abs(actions) <= 2).all()
+    assert saved[2][name], f"{name}: 16 steps of learn() changed none of the policy's weights"
 
 
 def test_load_in_a_fresh_process_gives_identical_predictions(saved):
-    folder, predictions = saved
+    folder, predictions, _ = saved
     code = (
         "import sys, json, numpy as np; import sb3_agc.zoo as z; obs = np.load(sys.argv[1] + '/obs.npy'); "
         "print(json.dumps({n: z.get_algo(n).load(f'{sys.argv[1]}/{n}.zip').predict(obs, deterministic=True)[0].tolist() "
@@ -66,8 +71,17 @@ def test_load_in_a_fresh_process_gives_identical_predictions(saved):
 
 @pytest.mark.parametrize("name", ["AlphaGoControl", "AlphaZeroControl"])
 def test_evaluate_policy(saved, env, name):
-    mean, _ = evaluate_policy(get_algo(name).load(saved[0] / f"{name}.zip"), env, n_eval_episodes=2)
-    assert np.isfinite(mean) and mean < 0
+    costs = []
+
+    def on_step(local, _):  # each finished episode's official cost, as the env reports it
+        if local["done"]:
+            costs.append(local["info"]["cost"]["total_cost"])
+
+    model = get_algo(name).load(saved[0] / f"{name}.zip")
+    returns, lengths = evaluate_policy(model, env, n_eval_episodes=2, return_episode_rewards=True, callback=on_step)
+    # SB3's evaluation reads the episode return as minus the official total cost (float32 rewards)
+    assert len(returns) == 2 and lengths == [EPISODE_STEPS] * 2
+    np.testing.assert_allclose(returns, -np.array(costs[:2]), rtol=1e-5)
 
 
 def test_search_learner_counts_env_steps_and_rows(env):
@@ -112,7 +126,7 @@ def test_onnx_export_matches_predict(saved, name, tmp_path):
 
     from sb3_agc.zoo.export import export_onnx
 
-    folder, _ = saved
+    folder = saved[0]
     model = get_algo(name).load(folder / f"{name}.zip")
     obs = np.concatenate([np.load(folder / "obs.npy"), np.random.default_rng(0).normal(size=(30, 304))]).astype(np.float32)
     path = export_onnx(model, tmp_path / "policy.onnx")

@@ -39,4 +39,8 @@ def test_gap_summary_recovers_a_built_gap():
     total = noise + floor + 0.05 * noise + 0.2 * floor + 2.0
     s = cost_bound.gap_summary(total, noise, floor)
     assert abs(s["per_noise"] - 0.05) < 1e-9 and abs(s["per_floor"] - 0.2) < 1e-9 and abs(s["constant"] - 2.0) < 1e-9
-    assert s["below"] == 0 and 0.1 < s["worst_tenth"] < 1
+    assert s["below"] == 0 and abs(s["gap"] - np.mean(0.05 * noise + 0.2 * floor + 2.0)) < 1e-9
+    # a gap held by a few segments, and some below the reference: the worst tenth's share and the count below
+    gap = np.r_[np.full(170, 1.0), np.full(20, 10.0), np.full(10, -1.0)]
+    s = cost_bound.gap_summary(noise + floor + gap, noise, floor)
+    assert abs(s["worst_tenth"] - 200 / 360) < 1e-12 and s["below"] == 10 and abs(s["gap"] - 1.8) < 1e-12

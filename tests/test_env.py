@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_checker import check_env
 
@@ -77,7 +78,9 @@ def test_vec_env_expert_matches_reference(reference):
 def test_ppo_learns_on_the_vec_env():
     env = TinyPhysicsVecEnv(4, seed=0)
     model = PPO("MlpPolicy", env, n_steps=16, batch_size=32, n_epochs=1, seed=0)
+    before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(64)
     assert model.num_timesteps == 64
+    assert any(not th.equal(old, new) for old, new in zip(before, model.policy.parameters(), strict=True))  # it updated
     action, _ = model.predict(env.reset(), deterministic=True)
-    assert action.shape == (4, 1)
+    assert action.shape == (4, 1) and np.isfinite(action).all() and (np.abs(action) <= 2).all()

@@ -54,6 +54,7 @@ def wait_for(condition, timeout: float = 120) -> None:
     deadline = time.monotonic() + timeout
     while not condition() and time.monotonic() < deadline:
         time.sleep(0.01)
+    assert condition(), f"not met within {timeout} s"
 
 
 @pytest.mark.parametrize("algo", list(BUDGET))
@@ -67,9 +68,10 @@ def test_a_run_killed_at_a_random_moment_resumes_from_its_last_checkpoint_with_t
     killed = run_folder(tmp_path / "killed", algo)
     args = train_args(algo, tmp_path / "killed", steps, "--save-freq", str(freq))
     process = subprocess.Popen([*CLI, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    kill_after = random.randrange(freq, steps - freq, freq)  # some checkpoint but the last, then a moment more:
+    moment = random.Random(algo)  # a moment of its own for each algorithm, the same on every run
+    kill_after = moment.randrange(freq, steps - freq, freq)  # some checkpoint but the last, then a moment more:
     wait_for(lambda: kill_after in checkpoints(killed) if killed.is_dir() else False)  # mid-save, -rollout or -update
-    time.sleep(random.uniform(0, 0.05))
+    time.sleep(moment.uniform(0, 0.05))
     process.send_signal(signal.SIGKILL)
     assert process.wait() == -signal.SIGKILL
     assert not (killed / "TinyPhysics-v0.zip").exists(), "the kill should land before the run ends"
@@ -127,7 +129,7 @@ def test_sigterm_saves_and_exits_as_ctrl_c_does(tmp_path):
     assert b"interrupted: saved" in stderr and b"Traceback" not in stderr
     record = args_record(folder)
     assert 16 <= record["interrupted_at"] == record["total_timesteps"] < 100_000
-    assert weights("PPO", folder / "TinyPhysics-v0.zip")
+    assert get_algo("PPO").load(folder / "TinyPhysics-v0.zip").num_timesteps == record["interrupted_at"]  # saved at the signal
 
 
 def test_an_older_checkpoint_without_its_replay_buffer_is_refused(tmp_path):

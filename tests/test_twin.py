@@ -95,6 +95,10 @@ def test_straight_through_rollout_follows_the_exact_expected_value_search(pid_si
         exact.append(branch.expected_step_cost(branch.t - 1))
     assert np.abs(out.lataccel.numpy() - np.stack(path, axis=1)).max() < 1e-4
     assert np.abs(costs - np.stack(exact, axis=1)).max() < 1e-3 * max(1.0, np.abs(costs).max())
+    # each step's expected tracking cost splits into its mean's error and the prediction's variance
+    targets = inputs["targets"].numpy()
+    split = out.variance.numpy() + (out.lataccel.numpy() - targets) ** 2
+    assert (out.variance.numpy() > 0).all() and np.abs(out.lataccel_cost.numpy() - split).max() < 1e-4
     assert pid_sim.t == 180  # the branch left the batch alone
 
 
