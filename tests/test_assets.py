@@ -138,9 +138,17 @@ def test_resolve_model_downloads_into_the_cache_then_reuses_it(server, model_byt
 
 
 def test_resolve_model_prefers_the_option_then_the_environment(tmp_path, monkeypatch):
+    for name in ("env.onnx", "option.onnx"):
+        (tmp_path / name).write_bytes(b"a model")
     monkeypatch.setenv("AGC_MODEL", str(tmp_path / "env.onnx"))
     assert resolve_model(tmp_path / "option.onnx") == tmp_path / "option.onnx"
     assert resolve_model() == tmp_path / "env.onnx"
+    # a file named but missing is refused, by the name it came by, not replaced by a download
+    with pytest.raises(AGCError, match=r"missing.onnx: no such model file \(--model\)"):
+        resolve_model(tmp_path / "missing.onnx")
+    monkeypatch.setenv("AGC_MODEL", str(tmp_path / "gone.onnx"))
+    with pytest.raises(AGCError, match=r"gone.onnx: no such model file \(AGC_MODEL\)"):
+        resolve_model()
 
 
 def test_sha256_mismatch_leaves_nothing_behind(server, model_bytes, monkeypatch):

@@ -178,3 +178,77 @@ def test_train_reads_its_own_config_file_with_c(tmp_path):
     conf.write_text("CartPole-v1:\n  n_timesteps: 7\n")
     result = run_cli("train", "agc", "-c", str(conf), cwd=tmp_path)
     assert_one_line_error(result, conf, "has no TinyPhysics-v0 entry")
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["eval", "pid", "--num-segs", "1", "--json", "{blocked}/out.json"],
+        ["eval", "pid", "--num-segs", "1", "--jsonl", "{blocked}/out.jsonl"],
+        ["compare", "pid", "--num-segs", "1", "--out", "{blocked}/table"],
+        ["report", "pid", "--num-segs", "1", "--out", "{blocked}/report.html"],
+        ["plot", "trajectories", "pid", "--out", "{blocked}/t.png"],
+        ["train", "agc", "-n", "8", "-f", "{blocked}/logs"],
+        ["export", "guided-mcts", "--format", "challenge", "--out", "{blocked}/controllers"],
+    ],
+)
+def test_an_output_under_a_file_is_refused_before_any_work(command, tmp_path):
+    blocked = tmp_path / "notes.txt"
+    blocked.write_text("a file where a folder should be\n")
+    result = run_cli(*(arg.format(blocked=blocked) for arg in command), cwd=tmp_path, data=DATA_DIR)
+    assert_one_line_error(result, blocked, "is a file")
+    assert blocked.read_text() == "a file where a folder should be\n"  # never lost or overwritten
+
+
+def test_a_missing_model_file_is_refused_by_export(tmp_path):
+    missing = tmp_path / "nope.onnx"
+    result = run_cli("export", "guided-mcts", "--format", "challenge", "--out", "out", "--model", str(missing), cwd=tmp_path)
+    assert_one_line_error(result, missing, "no such model file")
+    assert not (tmp_path / "out").exists()
+
+
+def trained_copy(tmp_path: Path) -> Path:
+    """A copy of the committed PPO model's folder (its model, args.yml and VecNormalize statistics)."""
+    source = Path(__file__).parents[1] / "zoo_results" / "models" / "PPO"
+    folder = tmp_path / "PPO"
+    (folder / "TinyPhysics-v0").mkdir(parents=True)
+    shutil.copy(source / "TinyPhysics-v0.zip", folder)
+    for name in ("args.yml", "config.yml", "vecnormalize.pkl"):
+        shutil.copy(source / "TinyPhysics-v0" / name, folder / "TinyPhysics-v0")
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("damaged", "text", "words"),
+    [
+        ("vecnormalize.pkl", "not a pickle", "not a VecNormalize file"),
+        ("args.yml", "seed: [0\n", "not a run record"),
+    ],
+)
+def test_a_damaged_file_beside_a_model_is_refused(damaged, text, words, tmp_path):
+    folder = trained_copy(tmp_path)
+    path = folder / "TinyPhysics-v0" / damaged
+    path.write_text(text)
+    out = tmp_path / "table"
+    result = run_cli(
+        "compare", str(folder / "TinyPhysics-v0.zip"), "--num-segs", "1", "--out", str(out), cwd=tmp_path, data=DATA_DIR
+    )
+    assert_one_line_error(result, path, words)
+    assert not out.with_suffix(".csv").exists()
+
+
+def test_results_without_their_costs_are_refused(tmp_path):
+    saved = tmp_path / "pid.json"
+    assert run_cli("eval", "pid", "--num-segs", "1", "--json", str(saved), cwd=tmp_path, data=DATA_DIR).returncode == 0
+    payload = json.loads(saved.read_text())
+    del payload["segments"][0]["total_cost"]
+    saved.write_text(json.dumps(payload))
+    result = run_cli("compare", str(saved), "--num-segs", "1", "--out", str(tmp_path / "t"), cwd=tmp_path, data=DATA_DIR)
+    assert_one_line_error(result, saved, "not a results file written by agc-zoo eval --json")
+
+    lines = tmp_path / "pid.jsonl"
+    assert run_cli("eval", "pid", "--num-segs", "1", "--jsonl", str(lines), cwd=tmp_path, data=DATA_DIR).returncode == 0
+    header, result_line = lines.read_text().splitlines()
+    lines.write_text(header + "\n" + json.dumps({"name": json.loads(result_line)["name"]}) + "\n")
+    result = run_cli("eval", "pid", "--num-segs", "2", "--jsonl", str(lines), "--resume", cwd=tmp_path, data=DATA_DIR)
+    assert_one_line_error(result, lines, "not a results file written by agc-zoo eval")

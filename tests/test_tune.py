@@ -68,7 +68,7 @@ def test_a_study_scores_its_trials_on_held_back_training_segments_and_resumes(tm
     "args, message",
     [
         (["tune", "AlphaGoControl"], "agc-zoo tune searches PPO, SAC, TD3, not AlphaGoControl"),
-        (["tune", "PPO", "--out", "{file}"], "is a file, not a study's folder"),
+        (["tune", "PPO", "--out", "{file}"], "is a file, not a folder to write into"),
         (["tune", "PPO", "-params", "n_envs:0"], "n_envs must be a finite count of at least 1"),
         (["tune", "SAC", "-c", "SAC-residual", "--max-model-rows", "240000"], "ends every trial before its actor is freed"),
     ],

@@ -22,7 +22,7 @@ from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.evaluation import algo_from_path, make_factory, training_record
 from sb3_agc.zoo.report import BUDGET, cell
-from sb3_agc.zoo.results import data_identity, machine, rows_per_step
+from sb3_agc.zoo.results import data_identity, is_result, machine, rows_per_step
 
 HEADER = ["controller", *(f"{c} {s}" for c in COSTS for s in ("mean", "std")), *BUDGET]
 MachineOption = Annotated[
@@ -74,6 +74,8 @@ def saved_results(path: str, segments: list, identity: dict[str, str]) -> Saved:
     try:
         payload = json.loads(Path(path).read_text())
         controller, by_name = payload["controller"], {r["name"]: r for r in payload["segments"]}
+        if not isinstance(controller, str) or not all(map(is_result, payload["segments"])):
+            raise ValueError(path)
     except (OSError, ValueError, KeyError, TypeError):
         raise AGCError(f"{path}: not a results file written by agc-zoo eval --json") from None
     missing = [s.name for s in segments if s.name not in by_name]

@@ -23,8 +23,7 @@ from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.zoo.distributed import evaluate_on_ray
 from sb3_agc.zoo.evaluation import make_factory, search_config
-from sb3_agc.zoo.report import COSTS
-from sb3_agc.zoo.results import ResultsLog, data_identity, machine, rows_per_step
+from sb3_agc.zoo.results import COSTS, ResultsLog, data_identity, machine, rows_per_step
 from sb3_agc.zoo.training import parse_params
 
 DataOption = Annotated[
@@ -70,8 +69,9 @@ def eval_command(
     ] = None,
 ) -> None:
     """Evaluate a controller or a search planner with the exact, batched simulator (all segments in lockstep)."""
-    if json_out is not None:
-        check_writable(json_out)
+    for path in (json_out, jsonl):
+        if path is not None:
+            check_writable(path)
     if resume and jsonl is None:
         raise AGCError("--resume needs --jsonl, the file of the evaluation to continue")
     if (ray_address is not None or ray_actors is not None) and not ray:

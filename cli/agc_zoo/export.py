@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from agc_zoo.evaluate import ModelOption
-from agc_zoo.output import console
+from agc_zoo.output import check_folder, check_writable, console
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
 from sb3_agc.zoo.baselines import saved_normalization
@@ -52,8 +52,7 @@ def export_command(
     if config is not None:
         if format is not Format.challenge:
             raise AGCError(f"{spec}: a planner exports as --format challenge only")
-        if out.exists() and not out.is_dir():
-            raise AGCError(f"{out}: is a file; challenge export writes into a folder")
+        check_folder(out)
         trained = spec.endswith(".zip")
         name = name or (f"{(algo_name or 'policy').lower()}_search" if trained else spec.replace("-", "_"))
         simulator = resolve_model(model)
@@ -70,11 +69,11 @@ def export_command(
     elif format is Format.onnx:
         if out.suffix != ".onnx":
             raise AGCError(f"{out}: the ONNX output should end in .onnx")
+        check_writable(out)
         refuse_overwrite([out], force)
         written = [export_onnx(load_trained(Path(spec), algo_name), out)]
     else:
-        if out.exists() and not out.is_dir():
-            raise AGCError(f"{out}: is a file; challenge export writes into a folder")
+        check_folder(out)
         name = name or (algo_name or "policy").lower()
         refuse_overwrite([out / f"{name}.py", out / f"{name}.onnx", out / f"{name}_warmup.npz"], force)
         written = export_challenge(load_trained(Path(spec), algo_name), out, name, algo_name or "SB3")

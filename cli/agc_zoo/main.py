@@ -31,6 +31,10 @@ def main() -> None:
     except AGCError as e:
         print(f"agc-zoo: error: {e}", file=sys.stderr)
         sys.exit(2)
+    except OSError as e:  # a file or folder the checks before the work could not foresee (a full disk, a lost mount)
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"agc-zoo: error: {where}{e.strerror or e}", file=sys.stderr)
+        sys.exit(2)
     except KeyboardInterrupt:
         print("agc-zoo: interrupted", file=sys.stderr)
         sys.exit(130)

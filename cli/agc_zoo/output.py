@@ -1,6 +1,7 @@
 """Console output and result files shared by the commands."""
 
 import json
+import os
 from pathlib import Path
 
 from rich.console import Console
@@ -24,10 +25,22 @@ def progress_bar() -> Progress:
     return Progress(*columns, console=err_console, transient=True)
 
 
+def check_folder(path: Path) -> None:
+    """Fail before any work if ``path`` cannot be (or be created as) a folder to write into."""
+    if path.exists() and not path.is_dir():
+        raise AGCError(f"{path}: is a file, not a folder to write into")
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir():
+        raise AGCError(f"{path}: cannot be created, {existing} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise AGCError(f"{path}: cannot be written, {existing} is not writable")
+
+
 def check_writable(path: Path) -> None:
     """Fail before any work if ``path`` cannot be written as a file."""
     if path.is_dir():
         raise AGCError(f"{path}: is a folder, not a file to write")
+    check_folder(path.parent)
 
 
 def write_json(path: Path, payload: dict) -> None:

@@ -10,7 +10,7 @@ from rich.table import Table
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agc_zoo.evaluate import DataOption, ModelOption
-from agc_zoo.output import console, err_console, progress_bar
+from agc_zoo.output import check_folder, console, err_console, progress_bar
 from sb3_agc.controllers import controller_factory
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
@@ -84,6 +84,7 @@ def train_command(
     ] = None,
 ) -> None:
     """Train ALGO on TinyPhysics-v0 (extra hyperparameters: -params key:value ...)."""
+    check_folder(log_folder)
     extra = params_of(ctx)
     name = canonical(algo)
     hyperparams = {**read_config(name, conf_file), **parse_params(extra)}

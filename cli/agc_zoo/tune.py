@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from agc_zoo.evaluate import DataOption, ModelOption
-from agc_zoo.output import console
+from agc_zoo.output import check_folder, console
 from agc_zoo.train import params_of
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model
@@ -39,8 +39,7 @@ def tune_command(
     """Tune ALGO's config on --data's segments: each trial trains within --max-model-rows and is scored on the first
     --tune-segs segments, which it never trains on (fixed hyperparameters: -params key:value ...)."""
     extra = params_of(ctx)
-    if out.exists() and not out.is_dir():
-        raise AGCError(f"{out}: is a file, not a study's folder")
+    check_folder(out)
     try:  # optuna comes with the zoo extra, which the rest of agc-zoo does without
         from sb3_agc.zoo.tuning import Tuning, write_results
     except ModuleNotFoundError as e:

@@ -80,11 +80,13 @@ def _fail(url: str, error: Exception):
 
 
 def resolve_model(path: str | Path | None = None) -> Path:
-    """The model file to use, downloading it into the cache when no other is given."""
-    if path is not None:
-        return Path(path)
-    if os.environ.get("AGC_MODEL"):
-        return Path(os.environ["AGC_MODEL"])
+    """The model file to use, downloading it into the cache when no other is given; a given file must exist."""
+    given = path if path is not None else os.environ.get("AGC_MODEL") or None
+    if given is not None:
+        if not Path(given).is_file():
+            where = "--model" if path is not None else "AGC_MODEL"
+            raise AGCError(f"{given}: no such model file ({where})")
+        return Path(given)
     cached = cache_dir() / "tinyphysics.onnx"
     if cached.is_file():
         return cached

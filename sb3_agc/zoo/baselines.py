@@ -212,7 +212,12 @@ def saved_normalization(model_path: Path) -> VecNormalize | None:
     path = Path(model_path).parent / ENV_ID / NORMALIZATION
     if not path.is_file():
         return None
-    with open(path, "rb") as f:
-        vec = pickle.load(f)  # VecNormalize.load, without the env it would wrap: only its statistics are needed
+    try:
+        with open(path, "rb") as f:
+            vec = pickle.load(f)  # VecNormalize.load, without the env it would wrap: only its statistics are needed
+    except Exception as e:  # a damaged or foreign file
+        raise AGCError(f"{path}: not a VecNormalize file ({e.__class__.__name__})") from None
+    if not isinstance(vec, VecNormalize):
+        raise AGCError(f"{path}: not a VecNormalize file (a pickled {type(vec).__name__})")
     vec.training, vec.norm_reward = False, False
     return vec

@@ -92,7 +92,15 @@ def load_trained(path: Path, algo: str | None = None) -> BaseAlgorithm:
 def training_record(path: Path) -> dict:
     """The run's ``TinyPhysics-v0/args.yml`` beside a saved model (rl-zoo3 layout), or an empty record."""
     record = Path(path).parent / ENV_ID / "args.yml"
-    return yaml.safe_load(record.read_text()) or {} if record.is_file() else {}
+    if not record.is_file():
+        return {}
+    try:
+        loaded = yaml.safe_load(record.read_text()) or {}
+    except yaml.YAMLError:
+        loaded = None
+    if not isinstance(loaded, dict):
+        raise AGCError(f"{record}: not a run record (args.yml) written by agc-zoo train")
+    return loaded
 
 
 def search_config(spec: str, settings: dict | None = None, search: bool = False) -> SearchConfig | None:

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from sb3_agc.zoo.plots import Trace, histogram_figure, save_figure, trajectory_figure
+from sb3_agc.zoo.results import COSTS
 
-COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
 # What an entry cost and where: its training (blank for what does not train) and this evaluation.
 BUDGET = (
     "train env steps",

@@ -15,6 +15,17 @@ from sb3_agc.errors import AGCError
 from sb3_agc.sim.constants import CONTROL_START_IDX, COST_END_IDX
 from sb3_agc.sim.segments import Segment
 
+COSTS = ("lataccel_cost", "jerk_cost", "total_cost")
+
+
+def is_result(record) -> bool:
+    """Whether ``record`` is one segment's result as agc-zoo eval writes it: its name and every cost, as numbers."""
+    return (
+        isinstance(record, dict)
+        and isinstance(record.get("name"), str)
+        and all(isinstance(record.get(k), int | float) and not isinstance(record.get(k), bool) for k in COSTS)
+    )
+
 
 def rows_per_step(results: list[dict]) -> tuple[float | None, int]:
     """The budget beside a figure: model rows per control step and segment (1.2 for a plain controller, whose 480
@@ -111,7 +122,7 @@ class ResultsLog:
             records = [json.loads(line) for line in complete.decode().splitlines()]
         except (UnicodeDecodeError, json.JSONDecodeError):
             records = None
-        if records is None or not all(isinstance(r, dict) for r in records) or any("name" not in r for r in records[1:]):
+        if records is None or not records or not isinstance(records[0], dict) or not all(map(is_result, records[1:])):
             raise AGCError(f"{self.path}: not a results file written by agc-zoo eval")
         if not records or with_defaults(records[0].get("header"), defaults) != header:
             raise AGCError(f"{self.path}: holds results of another evaluation; its header differs from this one's")
