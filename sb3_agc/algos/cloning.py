@@ -11,12 +11,13 @@ from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.sim.segments import Segment
 
 
-def pid_rollouts(model: PhysicsModel, segments: list[Segment]) -> tuple[np.ndarray, np.ndarray]:
+def pid_rollouts(model: PhysicsModel, segments: list[Segment], warmup_steers: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The observations and PID actions of whole PID-driven episodes on ``segments`` (their rows count on ``model``).
 
+    :param warmup_steers: the observations hold the estimated warm-up steers (:meth:`ControlTask.start`)
     :return: observations ``[n, OBS_SIZE]`` and the PID's actions ``[n]``
     """
-    task = ControlTask.start(model, segments)
+    task = ControlTask.start(model, segments, warmup_steers=warmup_steers)
     obs, expert = [], []
     while not task.done:
         obs.append(task.observe())

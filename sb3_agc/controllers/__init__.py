@@ -7,7 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from sb3_agc.controllers.base import BaseController, PerRow
-from sb3_agc.controllers.pid import OFFICIAL_GAINS, PAPER_GAINS, PID, BatchPID, BatchZero, Zero
+from sb3_agc.controllers.pid import OFFICIAL_GAINS, PAPER_GAINS, PID, BatchPID, BatchZero
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.batch import BatchSim, FuturePlan, State
 from sb3_agc.sim.rollout import BatchController
@@ -23,7 +23,6 @@ __all__ = [
     "FuturePlan",
     "PerRow",
     "State",
-    "Zero",
     "controller_factory",
     "load_controller_file",
 ]

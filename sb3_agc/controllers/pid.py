@@ -61,13 +61,6 @@ class BatchPID:
         return BatchPID(self.integral[rows], self.prev_error[rows], self.gains)
 
 
-class Zero(BaseController):
-    """The challenge's ``controllers/zero.py``."""
-
-    def update(self, target_lataccel, current_lataccel, state, future_plan):
-        return 0.0
-
-
 class BatchZero:
     """Always steers 0."""
 

@@ -15,9 +15,10 @@ from stable_baselines3.common.utils import safe_mean
 from sb3_agc.algos.alphago_control.collector import ReplayBuffer, policy_mean, policy_value, search_episode
 from sb3_agc.algos.alphago_control.policies import ResidualPolicy, solve_head
 from sb3_agc.algos.alphago_control.ray_collector import RayCollector
+from sb3_agc.algos.cloning import pid_rollouts
 from sb3_agc.envs.features import PAST_LATACCEL
 from sb3_agc.envs.pool import SegmentPool
-from sb3_agc.envs.task import EPISODE_STEPS, ControlTask
+from sb3_agc.envs.task import EPISODE_STEPS
 from sb3_agc.errors import AGCError
 from sb3_agc.search import GuidedMCTS, SearchConfig
 from sb3_agc.sim.model import PhysicsModel
@@ -314,15 +315,10 @@ class AlphaGoControl(BaseAlgorithm):
     def behaviour_clone(self, model: PhysicsModel, pool: SegmentPool, steps: int) -> float:
         """Fit the actor's mean to the PID on PID-driven states; returns the last loss."""
         rows_before = model.rows
-        task = ControlTask.start(model, pool.sample(self.rng, self.n_workers), warmup_steers=self.warmup_steers)
-        obs, expert = [], []
-        while not task.done:
-            obs.append(task.observe())
-            expert.append(task.expert_action())
-            task.step(expert[-1])
+        obs, expert = pid_rollouts(model, pool.sample(self.rng, self.n_workers), self.warmup_steers)
         self.model_rows += model.rows - rows_before
-        x = th.as_tensor(np.concatenate(obs), device=self.device)
-        y = th.as_tensor(np.concatenate(expert), dtype=th.float32, device=self.device)[:, None]
+        x = th.as_tensor(obs, device=self.device)
+        y = th.as_tensor(expert, dtype=th.float32, device=self.device)[:, None]
         loss = th.zeros(())
         for _ in range(max(1, steps)):
             rows = th.as_tensor(self.rng.integers(len(x), size=min(self.batch_size, len(x))), device=self.device)
