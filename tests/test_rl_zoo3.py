@@ -31,8 +31,10 @@ def test_a_tinyphysics_train_without_a_config_gets_the_shipped_one(tmp_path):
     given = with_config(argv, tmp_path)
     assert given[: len(argv)] == argv and given[len(argv)] == "--conf-file"
     config = yaml.safe_load(Path(given[-1]).read_text())["TinyPhysics-v0"]
-    assert config["policy"] == "ResidualPolicy" and config["search_kwargs"]["hold"] == 5
-    assert "eval_freq" not in config  # rl-zoo3 would pass it to the algorithm: its --eval-freq flag says it
+    shipped = yaml.safe_load((Path(__file__).parents[1] / "sb3_agc" / "configs" / "AlphaGoControl.yml").read_text())
+    # the shipped AlphaGoControl config, less eval_freq: rl-zoo3 would pass it to the algorithm (its --eval-freq says it)
+    assert config == {k: v for k, v in shipped["TinyPhysics-v0"].items() if k != "eval_freq"}
+    assert "eval_freq" not in config
     for other in (
         ["train", "--algo", "agc", "--env", "TinyPhysics-v0", "-conf", "mine.yml"],
         ["train", "--algo", "agc", "--env", "CartPole-v1"],

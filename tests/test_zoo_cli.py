@@ -206,12 +206,17 @@ def test_continue_training_from_a_saved_model(trained, tmp_path):
     assert sorted(p.name for p in (tmp_path / "ppo").iterdir()) == ["TinyPhysics-v0_1"]  # failed runs leave nothing
 
 
+def shipped(name: str) -> dict:
+    """A shipped config file's TinyPhysics-v0 entry, read as YAML."""
+    return yaml.safe_load((ROOT / "sb3_agc" / "configs" / f"{name}.yml").read_text())["TinyPhysics-v0"]
+
+
 def test_config_and_params(tmp_path, monkeypatch):
     config = read_config("agc")
     assert config["policy"] == "ResidualPolicy" and config["n_timesteps"] > 0
     monkeypatch.chdir(tmp_path)  # the shipped configs are read from the package, not from the working folder
     assert read_config("agc") == config
-    assert read_config("agc", Path("AlphaGoControl-paper"))["n_timesteps"] == 600_000  # a shipped config, by name
+    assert read_config("agc", Path("AlphaGoControl-paper")) == shipped("AlphaGoControl-paper")  # a shipped config, by name
     own = tmp_path / "mine.yml"
     own.write_text("TinyPhysics-v0:\n  n_timesteps: 7\n")
     assert read_config("agc", own) == {"n_timesteps": 7}
@@ -220,7 +225,7 @@ def test_config_and_params(tmp_path, monkeypatch):
     assert parse_params(["lr:0.1", "name:abc", "kw:dict(a=1)"]) == {"lr": 0.1, "name": "abc", "kw": "dict(a=1)"}
     with pytest.raises(AGCError, match="not key:value"):
         parse_params(["oops"])
-    assert read_config("PPO")["n_envs"] == 16
+    assert read_config("PPO") == shipped("PPO") != shipped("PPO-residual")  # each algorithm's own file
 
 
 def test_all_real_segments_can_be_held_back(segment_files):
