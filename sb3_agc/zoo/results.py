@@ -124,7 +124,7 @@ class ResultsLog:
             records = None
         if records is None or not records or not isinstance(records[0], dict) or not all(map(is_result, records[1:])):
             raise AGCError(f"{self.path}: not a results file written by agc-zoo eval")
-        if not records or with_defaults(records[0].get("header"), defaults) != header:
+        if with_defaults(records[0].get("header"), defaults) != header:
             raise AGCError(f"{self.path}: holds results of another evaluation; its header differs from this one's")
         if len(complete) < len(raw):
             with open(self.path, "r+b") as f:
