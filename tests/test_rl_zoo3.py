@@ -13,6 +13,8 @@ import yaml
 from agc_zoo.rl_zoo import with_config
 from conftest import DATA_DIR
 
+from sb3_agc.zoo.training import CONFIGS
+
 AGC_RL_ZOO3 = shutil.which("agc-rl-zoo3", path=os.path.dirname(sys.executable))
 needs_zoo = pytest.mark.skipif(
     importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 is not installed (pip install -e '.[zoo]')"
@@ -31,7 +33,7 @@ def test_a_tinyphysics_train_without_a_config_gets_the_shipped_one(tmp_path):
     given = with_config(argv, tmp_path)
     assert given[: len(argv)] == argv and given[len(argv)] == "--conf-file"
     config = yaml.safe_load(Path(given[-1]).read_text())["TinyPhysics-v0"]
-    shipped = yaml.safe_load((Path(__file__).parents[1] / "sb3_agc" / "configs" / "AlphaGoControl.yml").read_text())
+    shipped = yaml.safe_load((CONFIGS / "AlphaGoControl.yml").read_text())
     # the shipped AlphaGoControl config, less eval_freq: rl-zoo3 would pass it to the algorithm (its --eval-freq says it)
     assert config == {k: v for k, v in shipped["TinyPhysics-v0"].items() if k != "eval_freq"}
     assert "eval_freq" not in config

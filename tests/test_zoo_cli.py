@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from sb3_agc.errors import AGCError
 from sb3_agc.sim.segments import Segment
 from sb3_agc.zoo.results import machine
-from sb3_agc.zoo.training import next_run_folder, parse_params, read_config, split_segments
+from sb3_agc.zoo.training import CONFIGS, next_run_folder, parse_params, read_config, split_segments
 
 runner = CliRunner()
 TINY = {
@@ -208,7 +208,7 @@ def test_continue_training_from_a_saved_model(trained, tmp_path):
 
 def shipped(name: str) -> dict:
     """A shipped config file's TinyPhysics-v0 entry, read as YAML."""
-    return yaml.safe_load((ROOT / "sb3_agc" / "configs" / f"{name}.yml").read_text())["TinyPhysics-v0"]
+    return yaml.safe_load((CONFIGS / f"{name}.yml").read_text())["TinyPhysics-v0"]
 
 
 def test_config_and_params(tmp_path, monkeypatch):

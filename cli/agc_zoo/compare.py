@@ -99,6 +99,11 @@ def prepare(entries: list[str], segments: list) -> list[Saved | Callable]:
     return [saved_results(e, segments, identity) if e.endswith(".json") else make_factory(e) for e in entries]
 
 
+def entry_label(entry: str, ready: Saved | Callable) -> str:
+    """The table's label of an entry: a saved file's controller, or :func:`label_of` the entry."""
+    return ready.label if isinstance(ready, Saved) else label_of(entry)
+
+
 def training_budget(entry: str, unrecorded: str) -> list:
     """A trained model's env steps, model rows, wall seconds and machine, from its run's ``args.yml``; blanks for
     anything that does not train."""
@@ -129,18 +134,17 @@ def evaluate_entries(
     rows = []
     with progress_bar() as progress:
         for entry, ready in zip(entries, prepared, strict=True):
+            label = entry_label(entry, ready)
             if isinstance(ready, Saved):
-                per_step = rows_per_step(ready.results)[0]  # none for a file whose lines predate the segments' rows
-                budget = ["", "", "", "", "" if per_step is None else per_step, ready.wall, ready.machine or unrecorded]
-                rows.append(Row(ready.label, ready.results, budget))
-                continue
-            label = label_of(entry)
-            task = progress.add_task(label, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
-            start = time.perf_counter()
-            on_step = lambda n, t=task: progress.advance(t, n)  # noqa: E731
-            results = evaluate(physics, segments, ready, batch_size, keep(label), on_step)
-            wall = time.perf_counter() - start
-            budget = [*training_budget(entry, unrecorded), rows_per_step(results)[0], wall, here]
+                results, wall, where = ready.results, ready.wall, ready.machine or unrecorded
+            else:
+                task = progress.add_task(label, total=len(segments) * (COST_END_IDX - CONTEXT_LENGTH))
+                start = time.perf_counter()
+                on_step = lambda n, t=task: progress.advance(t, n)  # noqa: E731
+                results = evaluate(physics, segments, ready, batch_size, keep(label), on_step)
+                wall, where = time.perf_counter() - start, here
+            per_step = rows_per_step(results)[0]  # none for a saved file whose lines predate the segments' rows
+            budget = [*training_budget(entry, unrecorded), "" if per_step is None else per_step, wall, where]
             rows.append(Row(label, results, budget))
     return rows
 

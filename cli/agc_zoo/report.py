@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from agc_zoo.compare import MachineOption, Saved, evaluate_entries, label_of, prepare
+from agc_zoo.compare import MachineOption, entry_label, evaluate_entries, prepare
 from agc_zoo.evaluate import BatchSizeOption, DataOption, EntriesArgument, ModelOption, NumSegsOption
 from agc_zoo.output import check_writable, console
 from sb3_agc.errors import AGCError
@@ -32,7 +32,7 @@ def report_command(
     check_writable(out)
     segments = resolve_segments(data, num_segs)
     prepared = prepare(entries, segments)  # bad entries fail before any simulation
-    labels = [ready.label if isinstance(ready, Saved) else label_of(e) for e, ready in zip(entries, prepared, strict=True)]
+    labels = [entry_label(e, ready) for e, ready in zip(entries, prepared, strict=True)]
     if len(set(labels)) < len(labels):
         raise AGCError(f"two entries would share a label ({', '.join(labels)}); compare distinct controllers")
     physics = PhysicsModel(resolve_model(model))
