@@ -15,7 +15,8 @@ the share that replanning cannot reach before the plant's 3-5 step delay.
 
 Per noise step: the mean propagation, the spread of F and of the token variance over a state's plans (relative to
 their mean) and over the states, and the noise cost's spread over a state's plans against the spread of the plans'
-expected costs (the 12 steps' sums of the planner's step costs). A planner scoring plans by expected cost alone ranks
+expected costs (the 12 steps' sums of the planner's step costs), and the correlation of the two over the plans
+(each plan's difference from the state's first plan). A planner scoring plans by expected cost alone ranks
 them as one scoring the noise too would wherever the second spread is small beside the first.
 """
 
@@ -113,7 +114,8 @@ def main() -> None:
     print(f"{len(cost)} states on {len(segments)} segments, {args.plans} plans each (offset sd {args.sd})")
     print(f"the plans' expected 12-step cost: mean {cost.mean():.3f}, sd over a state's plans {cost.std(axis=1).mean():.3f}")
     header = "step  propagation s(k, 1..span)            F   F sd/mean: plans states  variance sd/mean: plans"
-    print(header + "   noise cost: mean  sd over plans")
+    print(header + "   noise cost: mean  sd over plans  corr. with expected cost")
+    change = (cost - cost[:, :1]).ravel()
     total = 0.0
     for k in steps:
         s, var = data[f"s{k}"], data[f"var{k}"]
@@ -126,8 +128,12 @@ def main() -> None:
             f"{k:>4}  {mean_s:<34} {factor.mean():6.1f} {factor.std(axis=1).mean() / factor.mean():>16.3f}"
             f" {factor[:, 0].std() / factor.mean():6.3f} {var.std(axis=1).mean() / var.mean():>24.3f}"
             f" {noise.mean():>19.3f} {noise.std(axis=1).mean():>14.4f}"
+            f" {np.corrcoef((noise - noise[:, :1]).ravel(), change)[0, 1]:>25.3f}"
         )
-    print(f"all noise steps: noise cost mean {total.mean():.3f}, sd over a state's plans {total.std(axis=1).mean():.4f}")
+    print(
+        f"all noise steps: noise cost mean {total.mean():.3f}, sd over a state's plans {total.std(axis=1).mean():.4f},"
+        f" correlation with expected cost {np.corrcoef((total - total[:, :1]).ravel(), change)[0, 1]:.3f}"
+    )
 
 
 if __name__ == "__main__":
