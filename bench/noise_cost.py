@@ -15,9 +15,9 @@ the share that replanning cannot reach before the plant's 3-5 step delay.
 
 Per noise step: the mean propagation, the spread of F and of the token variance over a state's plans (relative to
 their mean) and over the states, and the noise cost's spread over a state's plans against the spread of the plans'
-expected costs (the 12 steps' sums of the planner's step costs), and the correlation of the two over the plans
-(each plan's difference from the state's first plan). A planner scoring plans by expected cost alone ranks
-them as one scoring the noise too would wherever the second spread is small beside the first.
+expected costs (the official step costs of their expected-value paths over the 12 steps), and the correlation of the
+two over the plans (each plan's difference from the state's first plan). A planner scoring plans by expected cost
+alone ranks them as one scoring the noise too would wherever the second spread is small beside the first.
 """
 
 import sys
@@ -109,6 +109,8 @@ def main() -> None:
         if (task.sim.t - start) % args.every == args.every - 1 and task.sim.t - start >= CONTEXT_LENGTH:
             records.append(probe(task, rng, args.plans, args.sd, steps, args.span, deltas))
         task.step(task.expert_action())
+    if not records:
+        sys.exit(f"noise_cost: no state to probe: the segments end before {args.every} control steps past the 20th")
     data = {key: np.concatenate([r[key] for r in records]) for key in records[0]}
     cost = data["cost"]
     print(f"{len(cost)} states on {len(segments)} segments, {args.plans} plans each (offset sd {args.sd})")

@@ -2,7 +2,10 @@
 search settings (``--set key=value``, repeatable)."""
 
 import argparse
+import sys
+from pathlib import Path
 
+from sb3_agc.errors import AGCError
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.model import PhysicsModel
 from sb3_agc.zoo.training import parse_params
@@ -20,6 +23,9 @@ def planner_parser(doc: str, method: str) -> argparse.ArgumentParser:
 
 
 def resolve(args: argparse.Namespace) -> tuple[PhysicsModel, list, dict]:
-    """The model, the segments and the search settings that ``args`` name."""
-    settings = parse_params(args.set, sep="=", what="search setting")
-    return PhysicsModel(resolve_model(args.model)), resolve_segments(args.data, args.num_segs), settings
+    """The model, the segments and the search settings that ``args`` name; a bad one ends the bench with one line."""
+    try:
+        settings = parse_params(args.set, sep="=", what="search setting")
+        return PhysicsModel(resolve_model(args.model)), resolve_segments(args.data, args.num_segs), settings
+    except AGCError as error:
+        sys.exit(f"{Path(sys.argv[0]).stem}: {error}")
