@@ -151,6 +151,8 @@ def test_settings_are_checked():
     with pytest.raises(AGCError, match="rollout must be the prior's law"):
         preset("guided-mcts", prior="policy")
     assert preset("guided-mcts", prior="policy", rollout="policy").rollout == "policy"
+    with pytest.raises(AGCError, match="carry needs plan"):
+        preset("guided-mcts", carry=2, warm_start=False)
     assert PRESETS["guided-mcts"] == PRESETS["guided-mcts-v8"]  # the default, under its versioned name too
     assert set(PRESETS) >= {
         "paper",
@@ -163,6 +165,7 @@ def test_settings_are_checked():
         "guided-mcts-v6",
         "guided-mcts-v7",
         "guided-mcts-v8",
+        "guided-mcts-v9",
         "mcts",
         "ablation-no-sampling",
         "ablation-no-rollouts",
@@ -180,6 +183,21 @@ def test_plans_warm_start_from_the_played_plan_shifted_by_one_step(task):
     assert (search.plans[:, 1] == 0).all()
     np.testing.assert_allclose(search.plans[:, 2], played)  # then the last played plan, shifted by one step
     assert (np.abs(np.diff(search.plans[:, 3:7], axis=2)) > 0).all()  # draws are plans, not one held offset
+
+
+def test_carry_offers_the_last_searchs_best_plans_again_shifted_by_one_step(task):
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=8, horizon=3, carry=3)
+    search = GuidedMCTS(config)
+    first = search.search(task)
+    ranked = np.argsort(-np.nan_to_num(first.q, nan=-np.inf), axis=1)[:, :3]
+    best = np.take_along_axis(first.plans, ranked[..., None], axis=1)
+    search.search(task)
+    np.testing.assert_allclose(search.plans[:, 3:6, :-1], best[:, :, 1:])  # after the prior and the played plan
+    np.testing.assert_allclose(search.plans[:, 3:6, -1], best[:, :, -1])  # the last offset held
+    plain = GuidedMCTS(config.replace(carry=0))
+    plain.search(task)
+    plain.search(task)
+    assert not np.allclose(plain.plans[:, 3:6], search.plans[:, 3:6])
 
 
 def test_the_result_holds_each_root_childs_plan(task):

@@ -93,6 +93,8 @@ class SearchConfig:
     :param backend: the model the search's branches step with: ``onnx`` (the scoring model's onnxruntime session) or
         ``torch`` (the differentiable twin, :class:`~sb3_agc.sim.twin.TorchPhysicsModel`); rows are counted alike
     :param device: where the ``torch`` backend runs: ``auto`` (CUDA when torch sees a GPU), ``cpu`` or ``cuda``
+    :param carry: with ``warm_start`` and plans, the previous search's this many highest-Q children, shifted by a
+        step, are offered again as candidates after the previous plan (an elite population kept across control steps)
     :param seed: seed of the search's own generator
     """
 
@@ -135,6 +137,7 @@ class SearchConfig:
     choose: str = "q"
     backend: str = "onnx"
     device: str = "auto"
+    carry: int = 0
     seed: int = 0
 
     def __post_init__(self):
@@ -178,6 +181,8 @@ class SearchConfig:
             (self.warmup_offset or self.warmup_draws == 1, "warmup_draws draws warmup_offset's offsets: set both"),
             (self.smooth_cost >= 0 and self.variance_cost >= 0, "smooth_cost and variance_cost must be at least 0"),
             (self.leaf_value >= 0, "leaf_value must be at least 0"),
+            (self.carry >= 0, "carry must be at least 0"),
+            (self.carry == 0 or (self.plan > 0 and self.warm_start), "carry needs plan > 0 and warm_start"),
             (self.leaf_value == 0 or self.rollout != "value", "leaf_value adds to rollouts; rollout=value has none"),
         ]
         for ok, message in checks:
@@ -271,6 +276,11 @@ PRESETS["guided-mcts-v7"] = PRESETS["guided-mcts-v6"].replace(simulations=64, va
 # v7's steers already sit at the local minimum of the token variance (zoo_results/planning.md, session 24), so the
 # penalty mostly bent the plans away from the lowest expected cost.
 PRESETS["guided-mcts-v8"] = PRESETS["guided-mcts-v7"].replace(variance_cost=0.0)
+# v9: v8 whose first wave offers the last search's four highest-Q plans again, shifted by a step, after the prior and
+# the played plan (``carry``: an elite population kept across control steps, in place of four of the wave's draws).
+# Same 771 rows. On training segments 00100-00103 (seeds 0 and 1): 40.30 and 40.33 against v8's 40.78 and 41.12
+# (carry 2: 40.39; 6: 40.17 and 40.44; 10, the second wave's draws too: 40.89).
+PRESETS["guided-mcts-v9"] = PRESETS["guided-mcts-v8"].replace(carry=4)
 # `guided-mcts` names the measured default under a name of its own too, so that results recorded under the versioned
 # name (zoo_results/planning-eval/guided-mcts-v7.jsonl) still say what they hold once the default moves on
 PRESETS["guided-mcts"] = PRESETS["guided-mcts-v8"]

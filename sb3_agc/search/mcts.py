@@ -122,6 +122,7 @@ class GuidedMCTS:
         self.estimator = shipped() if config.warmup_steers else None
         self.warmup: np.ndarray | None = None  # per root and draw, the warm-up steers its branches hold (``warmup_steers``)
         self.draw_weights = np.ones(1)  # the draws' weights in a simulation's return (``warmup_draws``)
+        self.elites: np.ndarray | None = None  # per root, the last search's best plans shifted by a step (``carry``)
 
     def _draw(self, method: str, shape: tuple[int, ...], *args) -> np.ndarray:
         """Random draws of ``shape`` whose first axis holds the roots' rows in equal, root-major blocks: one block is
@@ -176,6 +177,8 @@ class GuidedMCTS:
         self.residuals = np.zeros((*trees.action.shape, 4 * levels if cfg.gauss_newton else 0))
         sigma = cfg.sigma
         fixed = ([np.zeros_like(centre)] if cfg.include_prior else []) + ([centre] if cfg.warm_start else [])
+        if cfg.carry and self.elites is not None and self.elites.shape[::2] == (roots, length):
+            fixed += list(self.elites.transpose(1, 0, 2))
         for start in range(0, cfg.simulations, cfg.wave):
             width = min(cfg.wave, cfg.simulations - start)
             self._wave(task, trees, width, tree_levels, levels, noise, prior, centre, sigma, fixed)
@@ -192,6 +195,11 @@ class GuidedMCTS:
             if cfg.plan:  # the played plan, shifted by one step (its last offset held)
                 played = self._mean_plan(trees) if cfg.choose == "mean" else self.plans[trees.trees, self._best(trees)]
                 self.previous = np.concatenate([played[:, 1:], played[:, -1:]], axis=1)
+                if cfg.carry:  # the best children by Q, shifted alike, are offered again next step
+                    ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
+                    order = np.argsort(-np.where(visits > 0, q, -np.inf), axis=1)[:, : cfg.carry]
+                    best = self.plans[trees.trees[:, None], np.maximum(np.take_along_axis(ids, order, axis=1), 0)]
+                    self.elites = np.concatenate([best[:, :, 1:], best[:, :, -1:]], axis=2)
             else:
                 self.previous = (result.action - prior)[:, None]
         return result
