@@ -165,7 +165,6 @@ def test_settings_are_checked():
         "guided-mcts-v6",
         "guided-mcts-v7",
         "guided-mcts-v8",
-        "guided-mcts-v9",
         "mcts",
         "ablation-no-sampling",
         "ablation-no-rollouts",

@@ -276,11 +276,6 @@ PRESETS["guided-mcts-v7"] = PRESETS["guided-mcts-v6"].replace(simulations=64, va
 # v7's steers already sit at the local minimum of the token variance (zoo_results/planning.md, session 24), so the
 # penalty mostly bent the plans away from the lowest expected cost.
 PRESETS["guided-mcts-v8"] = PRESETS["guided-mcts-v7"].replace(variance_cost=0.0)
-# v9: v8 whose first wave offers the last search's four highest-Q plans again, shifted by a step, after the prior and
-# the played plan (``carry``: an elite population kept across control steps, in place of four of the wave's draws).
-# Same 771 rows. On training segments 00100-00103 (seeds 0 and 1): 40.30 and 40.33 against v8's 40.78 and 41.12
-# (carry 2: 40.39; 6: 40.17 and 40.44; 10, the second wave's draws too: 40.89).
-PRESETS["guided-mcts-v9"] = PRESETS["guided-mcts-v8"].replace(carry=4)
 # `guided-mcts` names the measured default under a name of its own too, so that results recorded under the versioned
 # name (zoo_results/planning-eval/guided-mcts-v7.jsonl) still say what they hold once the default moves on
 PRESETS["guided-mcts"] = PRESETS["guided-mcts-v8"]

@@ -177,7 +177,7 @@ class GuidedMCTS:
         self.residuals = np.zeros((*trees.action.shape, 4 * levels if cfg.gauss_newton else 0))
         sigma = cfg.sigma
         fixed = ([np.zeros_like(centre)] if cfg.include_prior else []) + ([centre] if cfg.warm_start else [])
-        if cfg.carry and self.elites is not None and self.elites.shape[::2] == (roots, length):
+        if cfg.carry and self.elites is not None and self.elites.shape[::2] == (roots, length):  # these roots' plans
             fixed += list(self.elites.transpose(1, 0, 2))
         for start in range(0, cfg.simulations, cfg.wave):
             width = min(cfg.wave, cfg.simulations - start)
@@ -196,9 +196,7 @@ class GuidedMCTS:
                 played = self._mean_plan(trees) if cfg.choose == "mean" else self.plans[trees.trees, self._best(trees)]
                 self.previous = np.concatenate([played[:, 1:], played[:, -1:]], axis=1)
                 if cfg.carry:  # the best children by Q, shifted alike, are offered again next step
-                    ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
-                    order = np.argsort(-np.where(visits > 0, q, -np.inf), axis=1)[:, : cfg.carry]
-                    best = self.plans[trees.trees[:, None], np.maximum(np.take_along_axis(ids, order, axis=1), 0)]
+                    best = self.plans[trees.trees[:, None], np.maximum(self._ranked(trees, cfg.carry), 0)]
                     self.elites = np.concatenate([best[:, :, 1:], best[:, :, -1:]], axis=2)
             else:
                 self.previous = (result.action - prior)[:, None]
@@ -212,10 +210,15 @@ class GuidedMCTS:
         weights = np.exp(logits - logits.max(axis=1, keepdims=True))
         return ids, visits, q, weights / weights.sum(axis=1, keepdims=True)
 
+    def _ranked(self, trees: Trees, n: int) -> np.ndarray:
+        """The node ids of each root's ``n`` highest-Q children, best first (ties in child order), ``[roots, n]``."""
+        ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
+        order = np.argsort(-np.where(visits > 0, q, -np.inf), axis=1, kind="stable")[:, :n]
+        return np.take_along_axis(ids, order, axis=1)
+
     def _best(self, trees: Trees) -> np.ndarray:
         """The node id of each root's highest-Q child."""
-        ids, visits, q = trees.child_stats(np.zeros(trees.n, dtype=np.int64))
-        return ids[trees.trees, np.argmax(np.where(visits > 0, q, -np.inf), axis=1)]
+        return self._ranked(trees, 1)[:, 0]
 
     def _mean_plan(self, trees: Trees) -> np.ndarray:
         """The softmax(Q / tau)-weighted mean of the root children's plans, ``[roots, plan]``."""
