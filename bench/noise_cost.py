@@ -39,10 +39,8 @@ KNOTS = np.array([0, 3, 6, 9])
 
 def fork(sim: BatchSim, rng: np.random.Generator, move: float = 0.0) -> BatchSim:
     """A copy of an expected-value branch with its last fed-back lateral acceleration moved by ``move``."""
-    new = sim.branch(np.arange(len(sim)), rng, expected=True, nearest=True)
-    new.lataccel = sim.lataccel.copy()
+    new = sim.branch(np.arange(len(sim)), rng, expected=True, nearest=True)  # its histories are copies
     new.lataccel[:, sim.t - 1] += move
-    new.tokens = sim.tokens.copy()
     new.tokens[:, sim.t - 1] = nearest_token(new.lataccel[:, sim.t - 1])
     return new
 
