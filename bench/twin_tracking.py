@@ -4,8 +4,9 @@
 
 From the states that the PID reaches on each segment at steps 150, 250 and 350, it plays ``--plans`` smooth steer
 plans (the PID's last action plus a random walk) open loop, once on onnxruntime with expected-value transitions
-(``BatchSim(expected=True)``, the search's ``transitions=expected``) and once through :func:`expected_rollout` with
-each relaxation. It prints, per horizon and relaxation, the mean relative error of a plan's expected cost, the mean
+(``BatchSim(expected=True)``, the search's ``transitions=expected``; feeding back nearest tokens, as
+``nearest_tokens`` does, for the ``nearest`` relaxation) and once through :func:`expected_rollout` with each
+relaxation. It prints, per horizon and relaxation, the mean relative error of a plan's expected cost, the mean
 correlation of the two costs across the plans of one state, and how often both pick the same best plan.
 """
 
@@ -25,10 +26,11 @@ from sb3_agc.sim.twin import RELAXATIONS, TorchPhysicsModel, expected_rollout, s
 STARTS = (150, 250, 350)
 
 
-def exact_costs(sim: BatchSim, plans: np.ndarray) -> np.ndarray:
-    """Expected cost of each plan ``[states, plans, H]`` on onnxruntime's expected-value branch."""
+def exact_costs(sim: BatchSim, plans: np.ndarray, nearest: bool) -> np.ndarray:
+    """Expected cost of each plan ``[states, plans, H]`` on onnxruntime's expected-value branch (feeding back nearest
+    tokens with ``nearest``, the official tokenizer's without)."""
     n, k, horizon = plans.shape
-    branch = sim.branch(np.repeat(np.arange(n), k), np.random.default_rng(0), expected=True)
+    branch = sim.branch(np.repeat(np.arange(n), k), np.random.default_rng(0), expected=True, nearest=nearest)
     total = np.zeros(n * k)
     for step in range(horizon):
         branch.step(plans[:, :, step].reshape(-1))
@@ -68,9 +70,10 @@ def main() -> None:
             rollout(sim, pid, until=start)
             walk = np.cumsum(rng.normal(0, 0.05, size=(len(sim), args.plans, horizon)), axis=2)
             plans = np.clip(sim.action[:, start - 1, None, None] + walk, -2, 2)
-            exact = exact_costs(sim, plans)
+            branches = {nearest: exact_costs(sim, plans, nearest) for nearest in (False, True)}
             for relaxation in RELAXATIONS:
                 approx = twin_costs(twin, sim, plans, relaxation)
+                exact = branches[relaxation == "nearest"]
                 error = np.mean(np.abs(approx - exact) / np.maximum(exact, 1e-9))
                 corr = np.mean([np.corrcoef(a, e)[0, 1] for a, e in zip(approx, exact, strict=True)])
                 same = np.mean(approx.argmin(1) == exact.argmin(1))

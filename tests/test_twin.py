@@ -15,7 +15,7 @@ from sb3_agc.errors import AGCError
 from sb3_agc.search import GuidedMCTS, preset
 from sb3_agc.sim import TinyPhysicsTorch
 from sb3_agc.sim.batch import BatchSim, outcomes, softmax
-from sb3_agc.sim.constants import CONTEXT_LENGTH, TEMPERATURE
+from sb3_agc.sim.constants import BINS, CONTEXT_LENGTH, TEMPERATURE, nearest_token
 from sb3_agc.sim.rollout import rollout
 from sb3_agc.sim.segments import SegmentBatch, read_segment
 from sb3_agc.sim.twin import TorchPhysicsModel, expected_rollout, step_costs, twin_of
@@ -100,6 +100,28 @@ def test_straight_through_rollout_follows_the_exact_expected_value_search(pid_si
     split = out.variance.numpy() + (out.lataccel.numpy() - targets) ** 2
     assert (out.variance.numpy() > 0).all() and np.abs(out.lataccel_cost.numpy() - split).max() < 1e-4
     assert pid_sim.t == 180  # the branch left the batch alone
+
+
+def test_nearest_relaxation_follows_the_nearest_token_search(net, pid_sim):
+    """Exact at each bin value, and its rollout stays on the expected-value branch that feeds back nearest tokens
+    (the search's since v4), which the official tokenizer's blend leaves, half a bin high at every step."""
+    values = BINS[[3, 300, 512, 700]]
+    embedded = net.embed_lataccel(torch.as_tensor(values, dtype=torch.float32), "nearest")
+    np.testing.assert_allclose(embedded.numpy(), net.token_table[nearest_token(values)].numpy(), atol=1e-5)
+    horizon = 10
+    twin = TorchPhysicsModel(MODEL_PATH)
+    actions = np.clip(pid_sim.action[:, pid_sim.t - 1 : pid_sim.t] + np.linspace(-0.3, 0.3, horizon), -2, 2)
+    inputs = twin.rollout_inputs(pid_sim, horizon)
+    branch = pid_sim.branch(np.arange(len(pid_sim)), np.random.default_rng(0), expected=True, nearest=True)
+    path = np.stack([branch.step(actions[:, k]) for k in range(horizon)], axis=1)
+    errors = {}
+    for relaxation in ("nearest", "blend"):
+        with torch.no_grad():
+            out = expected_rollout(
+                twin.net, actions=torch.as_tensor(actions, dtype=torch.float32), relaxation=relaxation, **inputs
+            )
+        errors[relaxation] = np.abs(out.lataccel.numpy() - path).mean()
+    assert errors["nearest"] < 0.01 and errors["nearest"] < errors["blend"] / 3  # measured: 0.0034 against 0.017
 
 
 def float64_rollout(pid_sim, horizon: int, rows: int):

@@ -13,6 +13,7 @@ import numpy as np
 from sb3_agc.envs.task import ControlTask
 from sb3_agc.errors import AGCError
 from sb3_agc.search.config import SearchConfig
+from sb3_agc.search.gradient import refined_plan
 from sb3_agc.search.tree import Trees
 from sb3_agc.sim.batch import BatchSim, step_weights
 from sb3_agc.sim.constants import CONTEXT_LENGTH, CONTROL_START_IDX, STEER_RANGE
@@ -119,6 +120,7 @@ class GuidedMCTS:
         self.previous: np.ndarray | None = None  # per root, the last played plan shifted by a step (warm_start)
         self.plans = np.zeros((0, 0, 1))  # per root and node, the offsets from the prior that the node plays
         self.residuals = np.zeros((0, 0, 0))  # per root and node, a root child's residuals (``gauss_newton``)
+        self.steers = np.zeros((0, 0, 0))  # per root and node, the steers a root child's rollout played (``gradient_steps``)
         self.estimator = shipped() if config.warmup_steers else None
         self.warmup: np.ndarray | None = None  # per root and draw, the warm-up steers its branches hold (``warmup_steers``)
         self.draw_weights = np.ones(1)  # the draws' weights in a simulation's return (``warmup_draws``)
@@ -175,14 +177,17 @@ class GuidedMCTS:
         centre = self.previous if cfg.warm_start else np.zeros((roots, length))
         self.plans = np.zeros((*trees.action.shape, length))  # each node's offsets from the prior
         self.residuals = np.zeros((*trees.action.shape, 4 * levels if cfg.gauss_newton else 0))
+        self.steers = np.zeros((*trees.action.shape, levels if cfg.gradient_steps else 0))
         sigma = cfg.sigma
         fixed = ([np.zeros_like(centre)] if cfg.include_prior else []) + ([centre] if cfg.warm_start else [])
         if cfg.carry and self.elites is not None and self.elites.shape[::2] == (roots, length):  # these roots' plans
             fixed += list(self.elites.transpose(1, 0, 2))
-        for start in range(0, cfg.simulations, cfg.wave):
+        for wave, start in enumerate(range(0, cfg.simulations, cfg.wave), 1):
             width = min(cfg.wave, cfg.simulations - start)
             self._wave(task, trees, width, tree_levels, levels, noise, prior, centre, sigma, fixed)
             fixed = fixed[width:]  # those a narrow wave had no slot for come first in the next
+            if cfg.gradient_steps and wave == cfg.gradient_wave and start + width < cfg.simulations:
+                fixed.insert(0, self._gradient_plan(task, trees, prior))
             if cfg.gauss_newton and start + width < cfg.simulations:  # plans for the next wave
                 centre = self._newton_plan(trees, sigma)
                 fixed += [centre, (centre + self.plans[trees.trees, self._best(trees)]) / 2]
@@ -250,6 +255,14 @@ class GuidedMCTS:
         coords = (plans - base[:, None]) @ np.linalg.pinv(basis)  # least-squares knot coordinates
         step = gauss_newton_step(coords, self.residuals[trees.trees[:, None], safe], seen, ref, self.config.damping)
         return base + np.clip(step, -2 * sigma, 2 * sigma) @ basis
+
+    def _gradient_plan(self, task: ControlTask, trees: Trees, prior: np.ndarray) -> np.ndarray:
+        """Each root's best child's steers refined on the twin (``gradient_steps``), as a plan ``[roots, plan]``."""
+        cfg = self.config
+        twin = twin_of(task.sim.model, cfg.device)
+        warmup = None if self.warmup is None else self.warmup[:, len(self.draw_weights) // 2]  # the middle draw's
+        start = task.branch(np.arange(len(task)), self.rng.spawn(1)[0], True, twin, cfg.nearest_tokens, warmup)
+        return refined_plan(twin, start, self.steers[trees.trees, self._best(trees)], prior, cfg)
 
     def _root_offers(
         self, trees: Trees, prior: np.ndarray | None, centre: np.ndarray, sigma: float, fixed: list[np.ndarray], count
@@ -348,6 +361,9 @@ class GuidedMCTS:
             returns.append(ret.reshape(len(sims), draws, cfg.samples).mean(axis=2) @ self.draw_weights)
         returns.reverse()
         trees.backup(sims, path, returns[: len(path)])
+        if cfg.gradient_steps:
+            played = branch.sim.action[first, branch.sim.t - len(rewards) : branch.sim.t]
+            self.steers[sims, path[0]] = np.pad(played, ((0, 0), (0, levels - len(rewards))), mode="edge")
         if cfg.gauss_newton:
             self.residuals[sims, path[0]] = self._step_residuals(branch.sim, len(rewards), levels, variances)[first]
 

@@ -39,11 +39,14 @@ from sb3_agc.sim.constants import (
 from sb3_agc.sim.model import PhysicsModel
 
 HEADS = 4
-RELAXATIONS = ("blend", "straight")
+RELAXATIONS = ("blend", "straight", "nearest")
 """How a fed-back lateral acceleration becomes a token embedding in :func:`expected_rollout`:
 
 - ``blend``: the linear blend of the embeddings of the two tokens whose ranges' centres lie around the value (the
   official tokenizer gives token ``i`` to ``(bins[i-1], bins[i]]``, so the blend is exact at the centre of each range);
+- ``nearest``: the linear blend of the embeddings of the two tokens whose bin values lie around the value, exact at
+  each bin value: the relaxation of an expected-value branch that feeds back nearest tokens (``nearest_tokens``), as
+  the search's branches do since v4, where ``blend`` follows the official tokenizer's, half a bin high;
 - ``straight``: the embedding of the official token of the value (digitize, as the exact expected-value search does
   with ``nearest_tokens=false``) in the forward pass, with the blend's gradient in the backward pass (a
   straight-through estimate).
@@ -130,11 +133,12 @@ class TinyPhysicsTorch(nn.Module):
         """A differentiable token embedding ``[..., 64]`` of lateral accelerations (see :data:`RELAXATIONS`)."""
         lo, hi = LATACCEL_RANGE
         # digitize(right=True) gives token i to (bins[i-1], bins[i]]: position u = i - 1/2 is the centre of token i's range
-        u = ((lataccel.clamp(lo, hi) - lo) * ((VOCAB_SIZE - 1) / (hi - lo)) + 0.5).clamp(0, VOCAB_SIZE - 1)
+        centre = 0.0 if relaxation == "nearest" else 0.5
+        u = ((lataccel.clamp(lo, hi) - lo) * ((VOCAB_SIZE - 1) / (hi - lo)) + centre).clamp(0, VOCAB_SIZE - 1)
         below = u.detach().floor().clamp(0, VOCAB_SIZE - 2).long()
         w = (u - below.to(u.dtype)).unsqueeze(-1)
         blend = self.token_table[below] * (1 - w) + self.token_table[below + 1] * w
-        if relaxation == "blend":
+        if relaxation in ("blend", "nearest"):
             return blend
         if relaxation == "straight":
             token = torch.bucketize(lataccel.detach().clamp(lo, hi), self.bins.to(lataccel.dtype), right=False)

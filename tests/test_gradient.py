@@ -1,0 +1,100 @@
+"""Gradient refinement of a plan's steers (``gradient_steps``): L-BFGS per row, the closed loop's offsets, and the
+refined plan as a child of the search."""
+
+import numpy as np
+import pytest
+import torch
+
+from sb3_agc.controllers import BatchPID
+from sb3_agc.envs.task import ControlTask
+from sb3_agc.errors import AGCError
+from sb3_agc.search import GuidedMCTS, preset
+from sb3_agc.search.gradient import closed_loop_offsets, plan_score, refine_steers
+from sb3_agc.sim.segments import read_segment
+from sb3_agc.sim.twin import twin_of
+
+
+@pytest.fixture(scope="module")
+def task(model, segment_files):
+    task = ControlTask.start(model, [read_segment(f) for f in segment_files[:3]])
+    while task.sim.t < 150:
+        task.step(task.expert_action())
+    return task
+
+
+def quadratic(centres: torch.Tensor, curvature: torch.Tensor):
+    def score(x: torch.Tensor, backward: bool) -> torch.Tensor:
+        return ((x - centres) ** 2 * curvature).sum(dim=1)
+
+    return score
+
+
+def test_lbfgs_finds_each_rows_minimum_on_its_own():
+    rng = np.random.default_rng(0)
+    centres = torch.as_tensor(rng.uniform(-1, 1, (3, 6)), dtype=torch.float32)
+    curvature = torch.as_tensor(rng.uniform(0.5, 20, (3, 6)), dtype=torch.float32)  # ill-conditioned, per row
+    start = np.zeros((3, 6))
+    found = refine_steers(quadratic(centres, curvature), start, 40, torch.device("cpu"))
+    np.testing.assert_allclose(found, centres.numpy(), atol=1e-3)
+    alone = refine_steers(quadratic(centres[1:2], curvature[1:2]), start[1:2], 40, torch.device("cpu"))
+    np.testing.assert_allclose(alone[0], found[1], atol=1e-6)  # a row does not depend on the rows beside it
+    few = refine_steers(quadratic(centres, curvature), start, 3, torch.device("cpu"))
+    costs = [quadratic(centres, curvature)(torch.as_tensor(x, dtype=torch.float32), False) for x in (start, few)]
+    assert (costs[1] < costs[0]).all()  # every row descends from the first trials on
+
+
+def test_offsets_replayed_in_the_pid_loop_give_the_steers_back():
+    rng = np.random.default_rng(1)
+    steers, path, targets = rng.normal(size=(3, 2, 8)) * 0.3
+    current = rng.normal(size=2) * 0.3
+    pid = BatchPID(rng.normal(size=2), rng.normal(size=2))
+    prior = pid.peek(targets[:, 0], current) + 0.01  # a clipped prior differs from the raw PID action
+    offsets = closed_loop_offsets(steers, path, current, targets, pid, prior)
+    loop, played = pid.take(np.arange(2)), []
+    for k in range(8):
+        now = current if k == 0 else path[:, k - 1]
+        base = prior if k == 0 else loop.peek(targets[:, k], now)
+        played.append(base + offsets[:, k])
+        loop.update(targets[:, k], now)
+    np.testing.assert_allclose(np.stack(played, axis=1), steers, atol=1e-12)
+
+
+def test_the_refined_plan_is_the_next_waves_first_child(task):
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=3)
+    refined, plain = GuidedMCTS(config.replace(gradient_steps=5)), GuidedMCTS(config)
+    result, baseline = refined.search(task), plain.search(task)
+    np.testing.assert_allclose(refined.plans[:, 6], plain.plans[:, 5])  # Gauss-Newton's plan comes after it
+    levels = config.depth + config.horizon
+    extra = (result.model_rows - baseline.model_rows) / (len(task) * levels)  # rows per root and rollout step
+    assert extra == 3 * 5 + 1
+    # the first wave's best child (node ids count from 1; 0 is the root), scored on the twin as the tree scores it
+    twin = twin_of(task.sim.model, "cpu")
+    inputs = twin.rollout_inputs(task.branch(np.arange(len(task)), np.random.default_rng(0), True, twin, True).sim, levels)
+    last = torch.as_tensor(task.sim.action[:, task.sim.t - 1], dtype=torch.float32)
+    penalties = (config.smooth_cost, config.variance_cost, config.gamma)
+
+    def score(x: torch.Tensor, backward: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        return plan_score(twin, inputs, x, last, task.sim.t, penalties, "nearest", backward)
+
+    rows = np.arange(len(task))
+    best = np.argmax(np.nan_to_num(result.q[:, :4], nan=-np.inf), axis=1) + 1
+    start = refined.steers[rows, best]
+    with torch.no_grad():
+        before = score(torch.as_tensor(start, dtype=torch.float32))[0].numpy()
+    np.testing.assert_allclose(-before, result.q[rows, best - 1], rtol=0.02)  # the twin scores as the tree does
+    steers = refine_steers(lambda x, backward: score(x, backward)[0], start, 5, torch.device("cpu"))
+    with torch.no_grad():
+        after, path = score(torch.as_tensor(steers, dtype=torch.float32))
+    assert (after.numpy() < before).all()
+    prior = np.clip(task.expert_action(), -2, 2)
+    offsets = closed_loop_offsets(
+        steers, path.double().numpy(), task.sim.current, inputs["targets"].double().numpy(), task.pid, prior
+    )
+    np.testing.assert_allclose(refined.plans[:, 5], offsets[:, : config.plan], atol=1e-9)
+
+
+def test_gradient_steps_need_gauss_newton():
+    with pytest.raises(AGCError, match="gradient_steps refines gauss_newton"):
+        preset("guided-mcts", gradient_steps=3, gauss_newton=False)
+    with pytest.raises(AGCError, match="gradient_wave must be at least 1"):
+        preset("guided-mcts", gradient_steps=3, gradient_wave=0)
