@@ -42,3 +42,15 @@ def segment_files() -> list[Path]:
 @pytest.fixture(scope="session")
 def reference() -> dict:
     return json.loads(REFERENCE.read_text())["costs"]
+
+
+@pytest.fixture(scope="module")
+def task(model, segment_files):
+    """Three shared segments played by the PID to step 150, a state to search from (one per test module)."""
+    from sb3_agc.envs.task import ControlTask
+    from sb3_agc.sim.segments import read_segment
+
+    task = ControlTask.start(model, [read_segment(f) for f in segment_files[:3]])
+    while task.sim.t < 150:
+        task.step(task.expert_action())
+    return task

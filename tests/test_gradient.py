@@ -6,20 +6,10 @@ import pytest
 import torch
 
 from sb3_agc.controllers import BatchPID
-from sb3_agc.envs.task import ControlTask
 from sb3_agc.errors import AGCError
 from sb3_agc.search import GuidedMCTS, preset
 from sb3_agc.search.gradient import closed_loop_offsets, plan_score, refine_steers
-from sb3_agc.sim.segments import read_segment
 from sb3_agc.sim.twin import twin_of
-
-
-@pytest.fixture(scope="module")
-def task(model, segment_files):
-    task = ControlTask.start(model, [read_segment(f) for f in segment_files[:3]])
-    while task.sim.t < 150:
-        task.step(task.expert_action())
-    return task
 
 
 def quadratic(centres: torch.Tensor, curvature: torch.Tensor):

@@ -12,14 +12,6 @@ from sb3_agc.sim.rollout import evaluate
 from sb3_agc.sim.segments import read_segment
 
 
-@pytest.fixture(scope="module")
-def task(model, segment_files):
-    task = ControlTask.start(model, [read_segment(f) for f in segment_files[:3]])
-    while task.sim.t < 150:
-        task.step(task.expert_action())
-    return task
-
-
 def test_widening_follows_the_formula():
     visits = np.arange(0, 50)
     for k, alpha in [(2.0, 0.5), (1.0, 0.7), (3.0, 0.3)]:
