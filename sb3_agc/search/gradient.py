@@ -6,6 +6,8 @@ that score's exact gradient. The result goes back to the tree as a plan, offsets
 the path the refined steers take, so the tree scores it on its own branches like any other child.
 """
 
+from collections.abc import Callable
+
 import numpy as np
 import torch
 
@@ -64,7 +66,9 @@ def _direction(grad: torch.Tensor, pairs: list[tuple[torch.Tensor, torch.Tensor]
     return -r
 
 
-def refine_steers(score, steers: np.ndarray, evaluations: int, device: torch.device) -> np.ndarray:
+def refine_steers(
+    score: Callable[[torch.Tensor, bool], torch.Tensor], steers: np.ndarray, evaluations: int, device: torch.device
+) -> np.ndarray:
     """``steers [b, H]`` moved by L-BFGS on ``score(steers, backward) -> costs [b]``, each row on its own (its own
     curvature pairs and backtracking line search, so that a row refines the same whatever rows it runs beside), in
     ``evaluations`` evaluations of ``score`` with its gradient: one at the start, then one trial point per row each.
@@ -72,8 +76,8 @@ def refine_steers(score, steers: np.ndarray, evaluations: int, device: torch.dev
     A row's trial is accepted where it lowers the cost by the Armijo condition, and gives the row its next
     direction; a rejected one shrinks the row's step to the minimum of the parabola through the cost, its slope and
     the trial's cost (between a tenth and half of the step). The first direction is minus the gradient times the
-    Polyak step ``cost / |grad|^2``, and no steer moves by more than 0.1. Returns the refined steers, clipped to the
-    steer range."""
+    Polyak step ``cost / |grad|^2`` (for a least cost of 0), and no steer moves by more than 0.1. Returns the refined
+    steers, clipped to the steer range."""
 
     def evaluate(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         x = x.detach().requires_grad_(True)
