@@ -122,11 +122,12 @@ def closed_loop_offsets(
     :param current: the lateral acceleration before the first step ``[b]``
     :param targets: each step's target ``[b, H]``
     """
-    errors = targets - np.concatenate([current[:, None], path[:, :-1]], axis=1)
-    previous = np.concatenate([pid.prev_error[:, None], errors[:, :-1]], axis=1)
-    p, i, d = pid.gains
-    offsets = steers - (p * errors + i * (pid.integral[:, None] + np.cumsum(errors, axis=1)) + d * (errors - previous))
-    offsets[:, 0] = steers[:, 0] - prior
+    loop = pid.take(np.arange(len(steers)))
+    offsets = np.empty_like(steers)
+    for k in range(steers.shape[1]):
+        now = current if k == 0 else path[:, k - 1]
+        offsets[:, k] = steers[:, k] - (prior if k == 0 else loop.peek(targets[:, k], now))
+        loop.update(targets[:, k], now)
     return offsets
 
 
