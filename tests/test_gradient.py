@@ -13,8 +13,8 @@ from sb3_agc.sim.twin import twin_of
 
 
 def quadratic(centres: torch.Tensor, curvature: torch.Tensor):
-    def score(x: torch.Tensor, backward: bool) -> torch.Tensor:
-        return ((x - centres) ** 2 * curvature).sum(dim=1)
+    def score(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return ((x - centres) ** 2 * curvature).sum(dim=1), 2 * x  # and an outcome of each row's point
 
     return score
 
@@ -24,12 +24,13 @@ def test_lbfgs_finds_each_rows_minimum_on_its_own():
     centres = torch.as_tensor(rng.uniform(-1, 1, (3, 6)), dtype=torch.float32)
     curvature = torch.as_tensor(rng.uniform(0.5, 20, (3, 6)), dtype=torch.float32)  # ill-conditioned, per row
     start = np.zeros((3, 6))
-    found = refine_steers(quadratic(centres, curvature), start, 40, torch.device("cpu"))
+    found, outcome = refine_steers(quadratic(centres, curvature), start, 40, torch.device("cpu"))
     np.testing.assert_allclose(found, centres.numpy(), atol=1e-3)
-    alone = refine_steers(quadratic(centres[1:2], curvature[1:2]), start[1:2], 40, torch.device("cpu"))
+    np.testing.assert_allclose(outcome.numpy(), 2 * found, atol=1e-6)  # the outcome is the accepted point's
+    alone, _ = refine_steers(quadratic(centres[1:2], curvature[1:2]), start[1:2], 40, torch.device("cpu"))
     np.testing.assert_allclose(alone[0], found[1], atol=1e-6)  # a row does not depend on the rows beside it
-    few = refine_steers(quadratic(centres, curvature), start, 3, torch.device("cpu"))
-    costs = [quadratic(centres, curvature)(torch.as_tensor(x, dtype=torch.float32), False) for x in (start, few)]
+    few, _ = refine_steers(quadratic(centres, curvature), start, 3, torch.device("cpu"))
+    costs = [quadratic(centres, curvature)(torch.as_tensor(x, dtype=torch.float32))[0] for x in (start, few)]
     assert (costs[1] < costs[0]).all()  # every row descends from the first trials on
 
 
@@ -56,7 +57,7 @@ def test_the_refined_plan_is_the_next_waves_first_child(task):
     np.testing.assert_allclose(refined.plans[:, 6], plain.plans[:, 5])  # Gauss-Newton's plan comes after it
     levels = config.depth + config.horizon
     extra = (result.model_rows - baseline.model_rows) / (len(task) * levels)  # rows per root and rollout step
-    assert extra == 3 * 5 + 1
+    assert extra == 3 * 5  # a forward and a backward pass per evaluation; the path comes from the last accepted one
     # the first wave's best child (node ids count from 1; 0 is the root), scored on the twin as the tree scores it
     twin = twin_of(task.sim.model, "cpu")
     inputs = twin.rollout_inputs(task.branch(np.arange(len(task)), np.random.default_rng(0), True, twin, True).sim, levels)
@@ -72,9 +73,10 @@ def test_the_refined_plan_is_the_next_waves_first_child(task):
     with torch.no_grad():
         before = score(torch.as_tensor(start, dtype=torch.float32))[0].numpy()
     np.testing.assert_allclose(-before, result.q[rows, best - 1], rtol=0.02)  # the twin scores as the tree does
-    steers = refine_steers(lambda x, backward: score(x, backward)[0], start, 5, torch.device("cpu"))
+    steers, path = refine_steers(lambda x: score(x, True), start, 5, torch.device("cpu"))
     with torch.no_grad():
-        after, path = score(torch.as_tensor(steers, dtype=torch.float32))
+        after, again = score(torch.as_tensor(steers, dtype=torch.float32))
+    torch.testing.assert_close(path, again)  # the path refine_steers gives back is the refined steers' own
     assert (after.numpy() < before).all()
     prior = np.clip(task.expert_action(), -2, 2)
     offsets = closed_loop_offsets(

@@ -100,7 +100,7 @@ class SearchConfig:
         costs plus the penalties, discounted) and its exact gradient through the torch twin's expected-value rollout,
         by L-BFGS (:mod:`sb3_agc.search.gradient`); the refined steers, as offsets from the prior's closed loop along
         the twin's path, are the next wave's first child. An evaluation counts three rows per rollout step (a forward
-        and a backward pass), the path one more: ``(3 gradient_steps + 1) x the rollout's steps`` rows per root
+        and a backward pass): ``3 gradient_steps x the rollout's steps`` rows per root
     :param gradient_wave: the wave after which ``gradient_steps`` refines (1: after the first)
     :param seed: seed of the search's own generator
     """

@@ -67,33 +67,37 @@ def _direction(grad: torch.Tensor, pairs: list[tuple[torch.Tensor, torch.Tensor]
 
 
 def refine_steers(
-    score: Callable[[torch.Tensor, bool], torch.Tensor], steers: np.ndarray, evaluations: int, device: torch.device
-) -> np.ndarray:
-    """``steers [b, H]`` moved by L-BFGS on ``score(steers, backward) -> costs [b]``, each row on its own (its own
-    curvature pairs and backtracking line search, so that a row refines the same whatever rows it runs beside), in
+    score: Callable[[torch.Tensor], tuple[torch.Tensor, torch.Tensor]],
+    steers: np.ndarray,
+    evaluations: int,
+    device: torch.device,
+) -> tuple[np.ndarray, torch.Tensor]:
+    """``steers [b, H]`` moved by L-BFGS on ``score(steers) -> (costs [b], outcome [b, k])``, each row on its own (its
+    own curvature pairs and backtracking line search, so that a row refines the same whatever rows it runs beside), in
     ``evaluations`` evaluations of ``score`` with its gradient: one at the start, then one trial point per row each.
 
     A row's trial is accepted where it lowers the cost by the Armijo condition, and gives the row its next
     direction; a rejected one shrinks the row's step to the minimum of the parabola through the cost, its slope and
     the trial's cost (between a tenth and half of the step). The first direction is minus the gradient times the
     Polyak step ``cost / |grad|^2`` (for a least cost of 0), and no steer moves by more than 0.1. Returns the refined
-    steers, clipped to the steer range."""
+    steers, clipped to the steer range, and ``score``'s outcome there (from the evaluation that accepted them, so that
+    no further pass is needed)."""
 
-    def evaluate(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def evaluate(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         x = x.detach().requires_grad_(True)
-        cost = score(x, True)
+        cost, outcome = score(x)
         (grad,) = torch.autograd.grad(cost.sum(), x)
-        return cost.detach(), grad
+        return cost.detach(), grad, outcome.detach()
 
     x = torch.tensor(steers, dtype=torch.float32, device=device)
-    cost, grad = evaluate(x)
+    cost, grad, outcome = evaluate(x)
     norm = (grad * grad).sum(dim=1).clamp_min(1e-12)
     scale = torch.minimum(0.1 / grad.abs().amax(dim=1).clamp_min(1e-6), cost.clamp_min(0) / norm)
     direction, step = -scale[:, None] * grad, torch.ones_like(cost)
     pairs: list[tuple[torch.Tensor, torch.Tensor]] = []
     for _ in range(evaluations - 1):
         trial = x + step[:, None] * direction
-        trial_cost, trial_grad = evaluate(trial)
+        trial_cost, trial_grad, trial_outcome = evaluate(trial)
         slope = (grad * direction).sum(dim=1)
         ok = trial_cost <= cost + 1e-4 * step * slope
         # a rejected step shrinks to the minimum of the parabola through the cost, its slope and the trial's cost
@@ -103,11 +107,12 @@ def refine_steers(
         pairs.append(((trial - x) * keep, (trial_grad - grad) * keep))
         x, grad = torch.where(ok[:, None], trial, x), torch.where(ok[:, None], trial_grad, grad)
         cost = torch.where(ok, trial_cost, cost)
+        outcome = torch.where(ok[:, None], trial_outcome, outcome)
         quasi = _direction(grad, pairs, scale)
         descent = (quasi * grad).sum(dim=1) < 0
         direction = torch.where(ok[:, None], torch.where(descent[:, None], quasi, -scale[:, None] * grad), direction)
         step = torch.where(ok, torch.ones_like(step), shrunk)
-    return np.clip(x.double().cpu().numpy(), *STEER_RANGE)
+    return np.clip(x.double().cpu().numpy(), *STEER_RANGE), outcome
 
 
 def closed_loop_offsets(
@@ -146,12 +151,10 @@ def refined_plan(
     relaxation = "nearest" if config.nearest_tokens else "blend"  # the branches' own feedback
     penalties = (config.smooth_cost, config.variance_cost, config.gamma)
 
-    def score(x: torch.Tensor, backward: bool) -> tuple[torch.Tensor, torch.Tensor]:
-        return plan_score(twin, inputs, x, last, sim.t, penalties, relaxation, backward)
+    def score(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return plan_score(twin, inputs, x, last, sim.t, penalties, relaxation, backward=True)
 
-    refined = refine_steers(lambda x, backward: score(x, backward)[0], steers, config.gradient_steps, twin.device)
-    with torch.no_grad():
-        path = score(torch.as_tensor(refined, dtype=torch.float32, device=twin.device), False)[1]
+    refined, path = refine_steers(score, steers, config.gradient_steps, twin.device)
     targets = inputs["targets"].double().cpu().numpy()
     offsets = closed_loop_offsets(refined, path.double().cpu().numpy(), sim.current, targets, start.pid, prior)
     return offsets[:, : config.plan]
