@@ -51,7 +51,7 @@ def test_offsets_replayed_in_the_pid_loop_give_the_steers_back():
 
 
 def test_the_refined_plan_is_the_next_waves_first_child(task):
-    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=3)
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=3, gradient_steps=0)
     refined, plain = GuidedMCTS(config.replace(gradient_steps=5)), GuidedMCTS(config)
     result, baseline = refined.search(task), plain.search(task)
     np.testing.assert_allclose(refined.plans[:, 6], plain.plans[:, 5])  # Gauss-Newton's plan comes after it
@@ -83,6 +83,15 @@ def test_the_refined_plan_is_the_next_waves_first_child(task):
         steers, path.double().numpy(), task.sim.current, inputs["targets"].double().numpy(), task.pid, prior
     )
     np.testing.assert_allclose(refined.plans[:, 5], offsets[:, : config.plan], atol=1e-9)
+
+
+def test_a_refined_plan_longer_than_the_rollout_holds_its_last_offset(task):
+    config = preset("guided-mcts", plan=8, simulations=6, wave=3, horizon=2, gradient_steps=2)  # 5 rollout steps
+    search = GuidedMCTS(config)
+    result = search.search(task)
+    assert result.plans.shape == (*result.actions.shape, 8)
+    refined = search.plans[:, 4]  # the second wave's first child
+    assert (refined[:, 4:] == refined[:, 4:5]).all() and (np.diff(refined[:, :5], axis=1) != 0).any()
 
 
 def test_gradient_steps_need_gauss_newton():

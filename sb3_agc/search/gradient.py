@@ -141,7 +141,7 @@ def refined_plan(
 ) -> np.ndarray:
     """``steers [b, H]`` refined from the state of ``start`` (an expected-value branch of the roots on ``twin``) in
     ``config.gradient_steps`` evaluations, as a root child's plan: offsets from the prior's closed loop along the
-    refined steers' path on the twin, ``[b, config.plan]``.
+    refined steers' path on the twin, ``[b, config.plan]`` (the last offset held where the plan outlasts the rollout).
 
     :param prior: the roots' clipped prior actions, to which a child's first offset is added
     """
@@ -157,4 +157,5 @@ def refined_plan(
     refined, path = refine_steers(score, steers, config.gradient_steps, twin.device)
     targets = inputs["targets"].double().cpu().numpy()
     offsets = closed_loop_offsets(refined, path.double().cpu().numpy(), sim.current, targets, start.pid, prior)
-    return offsets[:, : config.plan]
+    # a plan longer than the rollout holds its last offset, as a plan's last offset is held to the rollout's end
+    return np.pad(offsets[:, : config.plan], ((0, 0), (0, max(0, config.plan - offsets.shape[1]))), mode="edge")
