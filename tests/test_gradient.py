@@ -97,5 +97,8 @@ def test_a_refined_plan_longer_than_the_rollout_holds_its_last_offset(task):
 def test_gradient_steps_need_gauss_newton():
     with pytest.raises(AGCError, match="gradient_steps refines gauss_newton"):
         preset("guided-mcts", gradient_steps=3, gauss_newton=False)
+    with pytest.raises(AGCError, match="it needs prior=pid"):
+        preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=3)  # its offsets are from the PID's loop
+    assert preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=0).prior == "policy"
     with pytest.raises(AGCError, match="gradient_wave must be at least 1"):
         preset("guided-mcts", gradient_steps=3, gradient_wave=0)

@@ -142,7 +142,7 @@ def test_settings_are_checked():
     # (guided-mcts around a trained policy with PID rollouts: 32,757 on four training segments; 41.49 with its rollout)
     with pytest.raises(AGCError, match="rollout must be the prior's law"):
         preset("guided-mcts", prior="policy")
-    assert preset("guided-mcts", prior="policy", rollout="policy").rollout == "policy"
+    assert preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=0).rollout == "policy"
     with pytest.raises(AGCError, match="carry needs plan"):
         preset("guided-mcts", carry=2, warm_start=False)
     assert PRESETS["guided-mcts"] == PRESETS["guided-mcts-v8"]  # the default, under its versioned name too
