@@ -42,13 +42,13 @@ METHODS = [
     "guided-mcts-v5",
     "guided-mcts-v6",
     "guided-mcts-v7",
+    "guided-mcts-v8",
     "guided-mcts",
     "ablation-no-sampling",
     "ablation-no-rollouts",
 ]
-SWEEP = {  # the default's change from v7 reverted, and v7's change of the simulations from v6 reverted on top
-    "variance_cost": [10.0],
-    "simulations": [32],
+SWEEP = {  # the default's change from v8 reverted (0: v8), and half its gradient evaluations
+    "gradient_steps": [0, 3],
 }
 
 

@@ -145,7 +145,7 @@ def test_settings_are_checked():
     assert preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=0).rollout == "policy"
     with pytest.raises(AGCError, match="carry needs plan"):
         preset("guided-mcts", carry=2, warm_start=False)
-    assert PRESETS["guided-mcts"] == PRESETS["guided-mcts-v8"]  # the default, under its versioned name too
+    assert PRESETS["guided-mcts"] == PRESETS["guided-mcts-v9"]  # the default, under its versioned name too
     assert set(PRESETS) >= {
         "paper",
         "guided-mcts",
@@ -157,6 +157,7 @@ def test_settings_are_checked():
         "guided-mcts-v6",
         "guided-mcts-v7",
         "guided-mcts-v8",
+        "guided-mcts-v9",
         "mcts",
         "ablation-no-sampling",
         "ablation-no-rollouts",

@@ -286,15 +286,21 @@ PRESETS["guided-mcts-v6"] = PRESETS["guided-mcts-v5"].replace(warmup_offset=True
 # v6's 42.46; at 32 simulations variance 10 gives 41.60 (5: 41.66, 40: 44.15), at variance 20 64 simulations give
 # 42.15. On the first 20 evaluation segments: 37.87, 0.516 of the PID (v6 38.99, 0.531); on all 100: 40.47, 0.477.
 PRESETS["guided-mcts-v7"] = PRESETS["guided-mcts-v6"].replace(simulations=64, variance_cost=10.0)
-# The measured default (v8): v7 without the variance penalty (its Gauss-Newton residuals keep the variance term). On
+# v8: v7 without the variance penalty (its Gauss-Newton residuals keep the variance term). On
 # training segments 00100-00103: 40.46 against v7's 41.18, better on all four; on eval 00000-00004 34.87 against 35.31,
 # better on all five; on the first 20 evaluation segments 37.40, 0.509 of the PID (v7 37.87). Same 771 rows.
 # v7's steers already sit at the local minimum of the token variance (zoo_results/planning.md, session 24), so the
 # penalty mostly bent the plans away from the lowest expected cost.
 PRESETS["guided-mcts-v8"] = PRESETS["guided-mcts-v7"].replace(variance_cost=0.0)
+# The measured default (v9): v8 whose first wave's best plan is refined by 6 L-BFGS evaluations of its exact gradient
+# through the torch twin (gradient_steps), offered as the second wave's first child; 987 model rows per control step
+# and segment (v8's 771 plus 216). On training segments 00100-00103: 40.02 and 40.60 on seeds 0 and 1 against v8's 40.78
+# and 41.12; on all 100 evaluation segments 39.38, 0.464 of the PID, against v8's 40.08 on the same machine (better on
+# 72; a mean per-segment difference of -1.6% +- 0.4%).
+PRESETS["guided-mcts-v9"] = PRESETS["guided-mcts-v8"].replace(gradient_steps=6)
 # `guided-mcts` names the measured default under a name of its own too, so that results recorded under the versioned
 # name (zoo_results/planning-eval/guided-mcts-v7.jsonl) still say what they hold once the default moves on
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v8"]
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v9"]
 
 
 def preset(name: str, **changes) -> SearchConfig:

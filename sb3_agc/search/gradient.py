@@ -140,7 +140,7 @@ def refined_plan(
     twin: TorchPhysicsModel, start: ControlTask, steers: np.ndarray, prior: np.ndarray, config: SearchConfig
 ) -> np.ndarray:
     """``steers [b, H]`` refined from the state of ``start`` (an expected-value branch of the roots on ``twin``) in
-    ``config.gradient_steps`` evaluations, as a root child's plan: offsets from the prior's closed loop along the
+    ``config.gradient_steps`` evaluations, as a root child's plan: offsets from the PID's closed loop along the
     refined steers' path on the twin, ``[b, config.plan]`` (the last offset held where the plan outlasts the rollout).
 
     :param prior: the roots' clipped prior actions, to which a child's first offset is added
