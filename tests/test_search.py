@@ -242,7 +242,7 @@ def test_leaf_value_adds_the_discounted_estimate_at_each_rollouts_end(task):
 
 
 def test_residuals_square_sum_to_minus_each_childs_return(task):
-    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=4, gauss_newton=True)
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=4, gradient_steps=0)
     search = GuidedMCTS(config)
     result = search.search(task)
     assert (result.visits == 1).all()  # one child per simulation: each Q is one return
@@ -288,7 +288,7 @@ def test_gauss_newton_step_minimises_an_exactly_linear_model():
 
 
 def test_gauss_newton_offers_its_plans_first_in_later_waves(task):
-    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=4, gauss_newton=True)
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=4, gradient_steps=0)
     search = GuidedMCTS(config)
     search.search(task)
     newton, half = search.plans[:, 5], search.plans[:, 6]  # the second wave's first two children
@@ -301,16 +301,23 @@ def test_gauss_newton_offers_its_plans_first_in_later_waves(task):
         preset("guided-mcts", transitions="sample", gauss_newton=True)
 
 
-@pytest.mark.parametrize("newton", [False, True])
-def test_a_root_searches_the_same_alone_or_beside_others(model, segment_files, newton):
+@pytest.mark.parametrize("refine", ["none", "gauss_newton", "gradient"])
+def test_a_root_searches_the_same_alone_or_beside_others(model, segment_files, refine):
     segments = [read_segment(f) for f in segment_files[:3]]
-    config = preset("guided-mcts", plan=3, simulations=6, wave=3, horizon=3, recentre=True, gauss_newton=newton)
+    settings = {"none": {"gauss_newton": False, "gradient_steps": 0}, "gauss_newton": {"gradient_steps": 0}, "gradient": {}}
+    config = preset("guided-mcts", plan=3, simulations=6, wave=3, horizon=3, recentre=True, **settings[refine])
     results = []
     for group in (segments, segments[1:2]):
         task = ControlTask.start(model, group)
         results.append(GuidedMCTS(config).search(task))
-    np.testing.assert_array_equal(results[0].actions[1], results[1].actions[0])
-    np.testing.assert_array_equal(results[0].q[1], results[1].q[0])
+    if refine != "gradient":
+        np.testing.assert_array_equal(results[0].actions[1], results[1].actions[0])
+        np.testing.assert_array_equal(results[0].q[1], results[1].q[0])
+    else:  # torch's float32 kernels round by batch size: the twin's refined child agrees to its last bits only
+        np.testing.assert_allclose(results[0].actions[1], results[1].actions[0], rtol=0, atol=1e-5)
+        np.testing.assert_allclose(results[0].q[1], results[1].q[0], rtol=1e-5)
+        first_wave = slice(0, config.wave)  # onnxruntime's children before the twin's refinement: the same bits
+        np.testing.assert_array_equal(results[0].actions[1, first_wave], results[1].actions[0, first_wave])
 
 
 def test_setting_types_are_checked():

@@ -144,7 +144,7 @@ def test_a_search_over_draws_of_the_offset_backs_up_their_weighted_mean(model, s
     task = ControlTask.start(model, segments[:2])
     while task.sim.t < CONTROL_START_IDX + 3:
         task.step(task.expert_action())
-    config = preset("guided-mcts", simulations=4, wave=2, horizon=2)
+    config = preset("guided-mcts", simulations=4, wave=2, horizon=2, gradient_steps=0)  # the twin refines on one draw
     single = GuidedMCTS(config).search(task)
     draws = GuidedMCTS(config.replace(warmup_draws=3)).search(task)
     assert not np.array_equal(draws.q, single.q)  # the plans are scored on other warm-up steers too
