@@ -84,3 +84,23 @@ def test_ppo_learns_on_the_vec_env():
     assert any(not th.equal(old, new) for old, new in zip(before, model.policy.parameters(), strict=True))  # it updated
     action, _ = model.predict(env.reset(), deterministic=True)
     assert action.shape == (4, 1) and np.isfinite(action).all() and (np.abs(action) <= 2).all()
+
+
+def test_a_branch_is_shown_no_data_past_its_roots_future_plan(task):
+    """A search's imagined steps see the future plan the controller was given at the root, its last row repeated
+    (as a challenge controller, which has only that plan, sees it), never the segment's later rows."""
+    from sb3_agc.envs.features import PLAN_STEPS
+
+    t, rows = task.sim.t, np.arange(len(task))
+    own = task.sim.data.target[task.sim.seg, t + 1 : t + 1 + PLAN_STEPS]
+    np.testing.assert_array_equal(task.observe()[:, 5:54], own.astype(np.float32))  # observations are float32
+    branch = task.branch(rows, np.random.default_rng(0))
+    for _ in range(5):
+        branch.replay(branch.expert_action(), branch.sim.current)
+    shown = branch.sim.data.target[branch.sim.seg, t + 6 : t + 1 + PLAN_STEPS]
+    last = branch.sim.data.target[branch.sim.seg, t + PLAN_STEPS]
+    expected = np.concatenate([shown, np.repeat(last[:, None], 5, 1)], 1)
+    np.testing.assert_array_equal(branch.observe()[:, 5:54], expected.astype(np.float32))
+    deeper = branch.branch(rows, np.random.default_rng(1))  # a branch of a branch keeps the root's plan
+    np.testing.assert_array_equal(deeper.observe(), branch.observe())
+    assert (task.sim.data.target[task.sim.seg, t + PLAN_STEPS + 1 : t + PLAN_STEPS + 6] != last[:, None]).any()

@@ -33,12 +33,16 @@ class ControlTask:
     :param pid: the PID state of each row
     :param warmup: per row, the estimates (:func:`warmup_estimates`) that observations show in place of the warm-up
         steers, which a controller is never shown; None: 0 there
+    :param known: the last step whose data the controller has been shown, for a branch: its root's last future-plan
+        row, which observations further on repeat (the official plan reaches 49 steps ahead of the step planned
+        from, not of a step the search imagines); None: each step's own plan
     """
 
-    def __init__(self, sim: BatchSim, pid: BatchPID, warmup: np.ndarray | None = None):
+    def __init__(self, sim: BatchSim, pid: BatchPID, warmup: np.ndarray | None = None, known: int | None = None):
         self.sim = sim
         self.pid = pid
         self.warmup = warmup
+        self.known = known
         while self.sim.t < CONTROL_START_IDX:
             self.step(self.pid.peek(*self.errors_inputs()))
 
@@ -70,7 +74,9 @@ class ControlTask:
     def observe(self) -> np.ndarray:
         """The observation of each row, ``[rows, OBS_SIZE]`` (see :mod:`sb3_agc.envs.features`)."""
         t, s, d, sim = self.sim.t, self.sim.seg, self.sim.data, self.sim
-        future = slice(t + 1, t + FUTURE_PLAN_STEPS)
+        future = np.arange(t + 1, t + FUTURE_PLAN_STEPS)
+        if self.known is not None:
+            future = np.minimum(future, self.known)
         past = slice(t - HISTORY, t)
         steps = np.arange(t - HISTORY, t)
         shown = steps >= CONTROL_START_IDX  # warm-up steers are never shown to a controller
@@ -78,7 +84,7 @@ class ControlTask:
         return observation(
             *self.errors_inputs(),
             (d.roll_lataccel[s, t], d.v_ego[s, t], d.a_ego[s, t]),
-            (d.target[s, future], d.roll_lataccel[s, future], d.v_ego[s, future], d.a_ego[s, future]),
+            tuple(x[s[:, None], future] for x in (d.target, d.roll_lataccel, d.v_ego, d.a_ego)),
             np.where(shown, sim.action[:, past], hidden),
             sim.lataccel[:, past],
             self.pid.integral,
@@ -96,7 +102,8 @@ class ControlTask:
         return -self.sim.step_cost(t)
 
     def branch(self, rows: np.ndarray, rng: np.random.Generator, *options, **named) -> "ControlTask":
-        """Copies of the chosen rows (repeats allowed) that draw from ``rng``; the options are
-        :meth:`BatchSim.branch`'s."""
+        """Copies of the chosen rows (repeats allowed) that draw from ``rng``, shown no data past this step's future
+        plan (``known``); the options are :meth:`BatchSim.branch`'s."""
         warmup = None if self.warmup is None else self.warmup[rows]
-        return ControlTask(self.sim.branch(rows, rng, *options, **named), self.pid.take(rows), warmup)
+        known = self.sim.t + FUTURE_PLAN_STEPS - 1 if self.known is None else self.known
+        return ControlTask(self.sim.branch(rows, rng, *options, **named), self.pid.take(rows), warmup, known)
