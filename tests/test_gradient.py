@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import torch
 
-from sb3_agc.controllers import BatchPID
 from sb3_agc.errors import AGCError
 from sb3_agc.search import GuidedMCTS, preset
 from sb3_agc.search.gradient import closed_loop_offsets, plan_score, refine_steers
+from sb3_agc.sim.constants import COST_END_IDX
 from sb3_agc.sim.twin import twin_of
 
 
@@ -34,25 +34,44 @@ def test_lbfgs_finds_each_rows_minimum_on_its_own():
     assert (costs[1] < costs[0]).all()  # every row descends from the first trials on
 
 
-def test_offsets_replayed_in_the_pid_loop_give_the_steers_back():
+def policy(observations: np.ndarray) -> np.ndarray:
+    """A stand-in for a trained policy's mean action: a fixed function of the whole observation."""
+    weights = np.random.default_rng(7).normal(size=observations.shape[1]) / observations.shape[1]
+    return np.tanh(observations @ weights)
+
+
+LAWS = {"pid": lambda task: task.expert_action(), "policy": lambda task: policy(task.observe())}
+
+
+@pytest.mark.parametrize("law", sorted(LAWS))
+def test_offsets_replayed_in_the_closed_loop_give_the_steers_back(task, law):
     rng = np.random.default_rng(1)
-    steers, path, targets = rng.normal(size=(3, 2, 8)) * 0.3
-    current = rng.normal(size=2) * 0.3
-    pid = BatchPID(rng.normal(size=2), rng.normal(size=2))
-    prior = pid.peek(targets[:, 0], current) + 0.01  # a clipped prior differs from the raw PID action
-    offsets = closed_loop_offsets(steers, path, current, targets, pid, prior)
-    loop, played = pid.take(np.arange(2)), []
+    rows = np.arange(len(task))
+    steers, path = rng.normal(size=(2, len(task), 8)) * 0.3
+    prior = LAWS[law](task) + 0.01  # a clipped prior differs from the raw action
+    offsets = closed_loop_offsets(task.branch(rows, rng), steers, path, LAWS[law], prior)
+    loop, played = task.branch(rows, rng), []
     for k in range(8):
-        now = current if k == 0 else path[:, k - 1]
-        base = prior if k == 0 else loop.peek(targets[:, k], now)
-        played.append(base + offsets[:, k])
-        loop.update(targets[:, k], now)
+        played.append((prior if k == 0 else LAWS[law](loop)) + offsets[:, k])
+        loop.replay(played[-1], path[:, k])
     np.testing.assert_allclose(np.stack(played, axis=1), steers, atol=1e-12)
+    np.testing.assert_array_equal(loop.sim.lataccel[:, task.sim.t : loop.sim.t], path)  # the law saw the path
+    assert loop.sim.model.rows == task.sim.model.rows  # replayed, not simulated
 
 
-def test_the_refined_plan_is_the_next_waves_first_child(task):
-    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=3, gradient_steps=0)
-    refined, plain = GuidedMCTS(config.replace(gradient_steps=5)), GuidedMCTS(config)
+def test_offsets_past_the_segments_end_hold_the_last(task):
+    late = task.branch(np.arange(len(task)), np.random.default_rng(0))
+    while late.sim.t < COST_END_IDX - 3:
+        late.replay(late.expert_action(), late.sim.current)
+    steers = np.random.default_rng(2).normal(size=(len(task), 6)) * 0.3
+    offsets = closed_loop_offsets(late, steers, np.zeros_like(steers), LAWS["pid"], np.zeros(len(task)))
+    assert late.done and (offsets[:, 3:] == offsets[:, 2:3]).all()
+
+
+@pytest.mark.parametrize("law", sorted(LAWS))
+def test_the_refined_plan_is_the_next_waves_first_child(task, law):
+    config = preset("guided-mcts", plan=4, knots=2, simulations=8, wave=4, horizon=3, gradient_steps=0, prior=law, rollout=law)
+    refined, plain = GuidedMCTS(config.replace(gradient_steps=5), policy), GuidedMCTS(config, policy)
     result, baseline = refined.search(task), plain.search(task)
     np.testing.assert_allclose(refined.plans[:, 6], plain.plans[:, 5])  # Gauss-Newton's plan comes after it
     levels = config.depth + config.horizon
@@ -78,10 +97,9 @@ def test_the_refined_plan_is_the_next_waves_first_child(task):
         after, again = score(torch.as_tensor(steers, dtype=torch.float32))
     torch.testing.assert_close(path, again)  # the path refine_steers gives back is the refined steers' own
     assert (after.numpy() < before).all()
-    prior = np.clip(task.expert_action(), -2, 2)
-    offsets = closed_loop_offsets(
-        steers, path.double().numpy(), task.sim.current, inputs["targets"].double().numpy(), task.pid, prior
-    )
+    prior = np.clip(LAWS[law](task), -2, 2)
+    start = task.branch(rows, np.random.default_rng(0), True, twin, True)
+    offsets = closed_loop_offsets(start, steers, path.double().numpy(), LAWS[law], prior)
     np.testing.assert_allclose(refined.plans[:, 5], offsets[:, : config.plan], atol=1e-9)
 
 
@@ -97,8 +115,8 @@ def test_a_refined_plan_longer_than_the_rollout_holds_its_last_offset(task):
 def test_gradient_steps_need_gauss_newton():
     with pytest.raises(AGCError, match="gradient_steps refines gauss_newton"):
         preset("guided-mcts", gradient_steps=3, gauss_newton=False)
-    with pytest.raises(AGCError, match="it needs prior=pid"):
-        preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=3)  # its offsets are from the PID's loop
-    assert preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=0).prior == "policy"
+    with pytest.raises(AGCError, match="which random rollouts lack"):
+        preset("guided-mcts", rollout="random", gradient_steps=3)  # its offsets are from the rollouts' closed loop
+    assert preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=3).prior == "policy"
     with pytest.raises(AGCError, match="gradient_wave must be at least 1"):
         preset("guided-mcts", gradient_steps=3, gradient_wave=0)

@@ -101,6 +101,12 @@ class ControlTask:
         self.sim.step(np.asarray(action, dtype=np.float64).reshape(len(self)), uniforms)
         return -self.sim.step_cost(t)
 
+    def replay(self, action: np.ndarray, lataccel: np.ndarray) -> None:
+        """Play one action per row with ``lataccel`` as its outcome (:meth:`BatchSim.replay`: no model call), the PID
+        updated as :meth:`step` updates it."""
+        self.pid.update(*self.errors_inputs())
+        self.sim.replay(action, lataccel)
+
     def branch(self, rows: np.ndarray, rng: np.random.Generator, *options, **named) -> "ControlTask":
         """Copies of the chosen rows (repeats allowed) that draw from ``rng``, shown no data past this step's future
         plan (``known``); the options are :meth:`BatchSim.branch`'s."""

@@ -95,12 +95,13 @@ class SearchConfig:
     :param device: where the ``torch`` backend runs: ``auto`` (CUDA when torch sees a GPU), ``cpu`` or ``cuda``
     :param carry: with ``warm_start`` and plans, the previous search's this many highest-Q children, shifted by a
         step, are offered again as candidates after the previous plan (an elite population kept across control steps)
-    :param gradient_steps: with plans, ``gauss_newton`` and the PID as the prior, after wave ``gradient_wave`` each
-        root's best child's steers are refined as a free steer per step, in this many evaluations of the plan's score
-        (expected step costs plus the penalties, discounted) and its exact gradient through the torch twin's
-        expected-value rollout, by L-BFGS (:mod:`sb3_agc.search.gradient`); the refined steers, as offsets from the
-        PID's closed loop along the twin's path, are the next wave's first child. An evaluation counts three rows per
-        rollout step (a forward and a backward pass): ``3 gradient_steps x the rollout's steps`` rows per root
+    :param gradient_steps: with plans and ``gauss_newton`` (and rollouts other than ``random``), after wave
+        ``gradient_wave`` each root's best child's steers are refined as a free steer per step, in this many
+        evaluations of the plan's score (expected step costs plus the penalties, discounted) and its exact gradient
+        through the torch twin's expected-value rollout, by L-BFGS (:mod:`sb3_agc.search.gradient`); the refined
+        steers, as offsets from the rollouts' closed loop (the PID's or the policy's) along the twin's path, are the
+        next wave's first child. An evaluation counts three rows per rollout step (a forward and a backward pass):
+        ``3 gradient_steps x the rollout's steps`` rows per root
     :param gradient_wave: the wave after which ``gradient_steps`` refines (1: after the first)
     :param seed: seed of the search's own generator
     """
@@ -196,8 +197,8 @@ class SearchConfig:
             (self.gradient_wave >= 1, "gradient_wave must be at least 1"),
             (self.gradient_steps == 0 or self.gauss_newton, "gradient_steps refines gauss_newton's plans: set both"),
             (
-                self.gradient_steps == 0 or self.prior == "pid",
-                "gradient_steps gives its plans as offsets from the PID's closed loop: it needs prior=pid",
+                self.gradient_steps == 0 or self.rollout != "random",
+                "gradient_steps gives its plans as offsets from the rollouts' closed loop, which random rollouts lack",
             ),
             (self.leaf_value == 0 or self.rollout != "value", "leaf_value adds to rollouts; rollout=value has none"),
         ]

@@ -2,8 +2,9 @@
 
 A root child's plan is scored on the expected-value plant as the search scores it (expected step costs plus the
 smoothness and variance penalties, discounted); here the steers of every step are free, and L-BFGS moves them down
-that score's exact gradient. The result goes back to the tree as a plan, offsets from the prior's closed loop along
-the path the refined steers take, so the tree scores it on its own branches like any other child.
+that score's exact gradient. The result goes back to the tree as a plan, offsets from the rollouts' closed loop (the
+PID's or a policy's) along the path the refined steers take, so the tree scores it on its own branches like any
+other child.
 """
 
 from collections.abc import Callable
@@ -11,7 +12,6 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from sb3_agc.controllers import BatchPID
 from sb3_agc.envs.task import ControlTask
 from sb3_agc.search.config import SearchConfig
 from sb3_agc.sim.constants import STEER_RANGE
@@ -116,33 +116,42 @@ def refine_steers(
 
 
 def closed_loop_offsets(
-    steers: np.ndarray, path: np.ndarray, current: np.ndarray, targets: np.ndarray, pid: BatchPID, prior: np.ndarray
+    start: ControlTask, steers: np.ndarray, path: np.ndarray, law: Callable[[ControlTask], np.ndarray], prior: np.ndarray
 ) -> np.ndarray:
-    """The offsets from the PID's closed loop that play ``steers`` along ``path``: at each step the steer minus the
-    action the PID (from state ``pid``) takes on that step's error, and at the first step the steer minus ``prior``
-    (the clipped PID action a root child's offset is added to), ``[b, H]``.
+    """The offsets from the closed loop of ``law`` that play ``steers`` along ``path`` from ``start``: at each step
+    the steer minus the action ``law`` takes in the state the path has reached, and at the first step the steer minus
+    ``prior`` (the clipped prior action a root child's first offset is added to), ``[b, H]``, the last one held past
+    the segment's end. ``start`` is stepped along the path (:meth:`ControlTask.replay`, no model call), so that
+    ``law`` sees what a rollout would show it.
 
     :param steers: the steers ``[b, H]``
     :param path: the lateral acceleration after each step ``[b, H]``
-    :param current: the lateral acceleration before the first step ``[b]``
-    :param targets: each step's target ``[b, H]``
+    :param law: the rollouts' action in a task's state (the PID's, or a policy's)
     """
-    loop = pid.take(np.arange(len(steers)))
     offsets = np.empty_like(steers)
     for k in range(steers.shape[1]):
-        now = current if k == 0 else path[:, k - 1]
-        offsets[:, k] = steers[:, k] - (prior if k == 0 else loop.peek(targets[:, k], now))
-        loop.update(targets[:, k], now)
+        if start.done:  # past the segment's end, where no rollout steps, the last offset is held
+            offsets[:, k:] = offsets[:, k - 1 : k]
+            break
+        offsets[:, k] = steers[:, k] - (prior if k == 0 else law(start))
+        start.replay(steers[:, k], path[:, k])
     return offsets
 
 
 def refined_plan(
-    twin: TorchPhysicsModel, start: ControlTask, steers: np.ndarray, prior: np.ndarray, config: SearchConfig
+    twin: TorchPhysicsModel,
+    start: ControlTask,
+    steers: np.ndarray,
+    law: Callable[[ControlTask], np.ndarray],
+    prior: np.ndarray,
+    config: SearchConfig,
 ) -> np.ndarray:
-    """``steers [b, H]`` refined from the state of ``start`` (an expected-value branch of the roots on ``twin``) in
-    ``config.gradient_steps`` evaluations, as a root child's plan: offsets from the PID's closed loop along the
-    refined steers' path on the twin, ``[b, config.plan]`` (the last offset held where the plan outlasts the rollout).
+    """``steers [b, H]`` refined from the state of ``start`` (an expected-value branch of the roots on ``twin``,
+    stepped along the refined path by this call) in ``config.gradient_steps`` evaluations, as a root child's plan:
+    offsets from the closed loop of ``law`` along the refined steers' path on the twin, ``[b, config.plan]`` (the last
+    offset held where the plan outlasts the rollout).
 
+    :param law: the rollouts' action in a task's state, whose closed loop a plan's offsets are added to
     :param prior: the roots' clipped prior actions, to which a child's first offset is added
     """
     sim = start.sim
@@ -155,7 +164,6 @@ def refined_plan(
         return plan_score(twin, inputs, x, last, sim.t, penalties, relaxation, backward=True)
 
     refined, path = refine_steers(score, steers, config.gradient_steps, twin.device)
-    targets = inputs["targets"].double().cpu().numpy()
-    offsets = closed_loop_offsets(refined, path.double().cpu().numpy(), sim.current, targets, start.pid, prior)
+    offsets = closed_loop_offsets(start, refined, path.double().cpu().numpy(), law, prior)
     # a plan longer than the rollout holds its last offset, as a plan's last offset is held to the rollout's end
     return np.pad(offsets[:, : config.plan], ((0, 0), (0, max(0, config.plan - offsets.shape[1]))), mode="edge")

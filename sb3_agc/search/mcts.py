@@ -262,7 +262,7 @@ class GuidedMCTS:
         twin = twin_of(task.sim.model, cfg.device)
         warmup = None if self.warmup is None else self.warmup[:, len(self.draw_weights) // 2]  # the middle draw's
         start = task.branch(np.arange(len(task)), self.rng.spawn(1)[0], True, twin, cfg.nearest_tokens, warmup)
-        return refined_plan(twin, start, self.steers[trees.trees, self._best(trees)], prior, cfg)
+        return refined_plan(twin, start, self.steers[trees.trees, self._best(trees)], self._below_root_action, prior, cfg)
 
     def _root_offers(
         self, trees: Trees, prior: np.ndarray | None, centre: np.ndarray, sigma: float, fixed: list[np.ndarray], count

@@ -120,9 +120,7 @@ class BatchSim:
         :return: the new current lateral acceleration of each row
         """
         t, s, d = self.t, self.seg, self.data
-        self.requested[:, t] = np.clip(action, *STEER_RANGE)
-        self.action[:, t] = np.clip(d.steer[s, t], *STEER_RANGE) if t < CONTROL_START_IDX else self.requested[:, t]
-
+        self._play(action)
         probs = self.distribution(t)
         self.probs = probs
 
@@ -139,10 +137,28 @@ class BatchSim:
             token = np.count_nonzero(cdf <= uniforms[:, None], axis=1)
             pred = np.clip(BINS[token], current - MAX_ACC_DELTA, current + MAX_ACC_DELTA)
         new = pred if t >= CONTROL_START_IDX else d.target[s, t]
-        self.lataccel[:, t] = new
-        self.tokens[:, t] = nearest_token(new) if self.expected and self.nearest else encode(new)
-        self.t += 1
+        self._record(new)
         return new
+
+    def replay(self, action: np.ndarray, lataccel: np.ndarray) -> None:
+        """Step ``t`` as :meth:`step` would, with ``lataccel`` as its outcome instead of the model's (no model call):
+        a path found elsewhere, such as on the torch twin, written into the histories."""
+        self._play(action)
+        self.probs = None  # no distribution was computed for this step
+        self._record(np.asarray(lataccel, dtype=np.float64))
+
+    def _play(self, action: np.ndarray) -> None:
+        t = self.t
+        self.requested[:, t] = np.clip(action, *STEER_RANGE)
+        self.action[:, t] = (
+            np.clip(self.data.steer[self.seg, t], *STEER_RANGE) if t < CONTROL_START_IDX else self.requested[:, t]
+        )
+
+    def _record(self, lataccel: np.ndarray) -> None:
+        t = self.t
+        self.lataccel[:, t] = lataccel
+        self.tokens[:, t] = nearest_token(lataccel) if self.expected and self.nearest else encode(lataccel)
+        self.t += 1
 
     def distribution(self, t: int) -> np.ndarray:
         """The model's token distribution for step ``t`` from the histories as they stand, ``[rows, 1024]`` float32

@@ -104,13 +104,13 @@ def training_record(path: Path) -> dict:
 
 
 def search_config(spec: str, settings: dict | None = None, search: bool = False) -> SearchConfig | None:
-    """The search a spec plans with: a preset's, the guided search around the policy (its proposals and the closed
-    loop its plans are offsets from; without the default's gradient steps, whose plans are offsets from the PID's)
-    for a ``.zip`` with ``search``, or None for a controller that does not search."""
+    """The search a spec plans with: a preset's, the default guided search around the policy (its proposals and the
+    closed loop its plans are offsets from) for a ``.zip`` with ``search``, or None for a controller that does not
+    search."""
     if spec in PRESETS:
         return preset(spec, **(settings or {}))
     if spec.endswith(".zip") and search:
-        return preset("guided-mcts", **{"prior": "policy", "rollout": "policy", "gradient_steps": 0, **(settings or {})})
+        return preset("guided-mcts", **{"prior": "policy", "rollout": "policy", **(settings or {})})
     return None
 
 
