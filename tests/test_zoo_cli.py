@@ -306,3 +306,19 @@ def test_env_kwargs_are_the_envs_options_and_only_a_learner_that_saves_them_take
         build_kwargs("AlphaGoControl", {"env_kwargs": {"segment": "00000.csv"}})
     with pytest.raises(AGCError, match="PPO does not save"):  # its .zip could not tell eval which observation it saw
         build_kwargs("PPO", {"env_kwargs": {"warmup_steers": True}})
+
+
+def test_a_saved_search_is_labelled_by_how_it_differs_from_its_preset_now():
+    import dataclasses
+
+    from agc_zoo.compare import saved_label
+
+    from sb3_agc.search import preset
+
+    assert saved_label("guided-mcts", dataclasses.asdict(preset("guided-mcts"))) == "guided-mcts"
+    changed = dataclasses.asdict(preset("guided-mcts", temperature=0.1))
+    assert saved_label("guided-mcts", changed) == "guided-mcts (temperature=0.1)"
+    # written before gradient_steps existed, by the default of then (v8) with --set carry=4
+    old = {k: v for k, v in dataclasses.asdict(preset("guided-mcts-v8", carry=4)).items() if k != "gradient_steps"}
+    assert saved_label("guided-mcts", old) == "guided-mcts (carry=4, gradient_steps=0)"
+    assert saved_label("pid", None) == "pid"

@@ -1,6 +1,7 @@
 """``agc-zoo compare``: several controllers and trained models on the same segments, in one table."""
 
 import csv
+import dataclasses
 import json
 import time
 from collections.abc import Callable
@@ -16,6 +17,8 @@ from agc_zoo.evaluate import COSTS, BatchSizeOption, DataOption, EntriesArgument
 from agc_zoo.output import check_writable, console, progress_bar
 from sb3_agc import ENV_ID
 from sb3_agc.errors import AGCError
+from sb3_agc.search import SearchConfig, preset
+from sb3_agc.search.config import PRESETS
 from sb3_agc.sim.assets import resolve_model, resolve_segments
 from sb3_agc.sim.constants import CONTEXT_LENGTH, COST_END_IDX
 from sb3_agc.sim.model import PhysicsModel
@@ -68,6 +71,17 @@ def label_of(entry: str) -> str:
     return algo if folder.lower() == algo.lower() or folder.startswith(ENV_ID) else f"{algo} ({folder})"
 
 
+def saved_label(controller: str, search: dict | None) -> str:
+    """A saved file's label: its controller, with the search settings it ran that differ from that preset's now, so
+    that a run with ``--set`` reads as one and a preset changed since is not mistaken for it. A setting the record
+    lacks (added after it was written) ran at its default, the value every new setting is added at."""
+    if controller not in PRESETS or not isinstance(search, dict):
+        return label_of(controller)
+    ran = {**dataclasses.asdict(SearchConfig()), **search}
+    changed = [f"{k}={ran.get(k)}" for k, v in dataclasses.asdict(preset(controller)).items() if ran.get(k) != v]
+    return f"{controller} ({', '.join(changed)})" if changed else controller
+
+
 def saved_results(path: str, segments: list, identity: dict[str, str]) -> Saved:
     """An ``agc-zoo eval --json`` file's results on ``segments`` (in their order); refused unless it holds every one of
     the segments, evaluated on the same content (``identity``, by name)."""
@@ -89,7 +103,8 @@ def saved_results(path: str, segments: list, identity: dict[str, str]) -> Saved:
         raise AGCError(f"{path}: evaluated on other data: {len(changed)} of the segments differ, {changed[0]} first")
     stats = payload.get("stats", {})
     wall = stats.get("wall_s", "") if not stats.get("resumed_segments") else ""
-    return Saved(label_of(controller), [by_name[s.name] for s in segments], wall, stats.get("machine"))
+    label = saved_label(controller, payload.get("search"))
+    return Saved(label, [by_name[s.name] for s in segments], wall, stats.get("machine"))
 
 
 def prepare(entries: list[str], segments: list) -> list[Saved | Callable]:
