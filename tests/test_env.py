@@ -10,7 +10,7 @@ from stable_baselines3.common.env_checker import check_env
 import sb3_agc  # noqa: F401  (registers the env)
 from sb3_agc.controllers import OFFICIAL_GAINS
 from sb3_agc.envs import EPISODE_STEPS, OBS_SIZE, TinyPhysicsVecEnv
-from sb3_agc.envs.features import INTEGRAL_SCALE
+from sb3_agc.envs.features import INTEGRAL_SCALE, PLAN_STEPS
 
 
 def run_expert(env):
@@ -86,21 +86,22 @@ def test_ppo_learns_on_the_vec_env():
     assert action.shape == (4, 1) and np.isfinite(action).all() and (np.abs(action) <= 2).all()
 
 
+TARGETS = slice(5, 5 + PLAN_STEPS)  # the observation's future-plan targets
+
+
 def test_a_branch_is_shown_no_data_past_its_roots_future_plan(task):
     """A search's imagined steps see the future plan the controller was given at the root, its last row repeated
     (as a challenge controller, which has only that plan, sees it), never the segment's later rows."""
-    from sb3_agc.envs.features import PLAN_STEPS
-
     t, rows = task.sim.t, np.arange(len(task))
     own = task.sim.data.target[task.sim.seg, t + 1 : t + 1 + PLAN_STEPS]
-    np.testing.assert_array_equal(task.observe()[:, 5:54], own.astype(np.float32))  # observations are float32
+    np.testing.assert_array_equal(task.observe()[:, TARGETS], own.astype(np.float32))  # observations are float32
     branch = task.branch(rows, np.random.default_rng(0))
     for _ in range(5):
         branch.replay(branch.expert_action(), branch.sim.current)
     shown = branch.sim.data.target[branch.sim.seg, t + 6 : t + 1 + PLAN_STEPS]
     last = branch.sim.data.target[branch.sim.seg, t + PLAN_STEPS]
     expected = np.concatenate([shown, np.repeat(last[:, None], 5, 1)], 1)
-    np.testing.assert_array_equal(branch.observe()[:, 5:54], expected.astype(np.float32))
+    np.testing.assert_array_equal(branch.observe()[:, TARGETS], expected.astype(np.float32))
     deeper = branch.branch(rows, np.random.default_rng(1))  # a branch of a branch keeps the root's plan
     np.testing.assert_array_equal(deeper.observe(), branch.observe())
     assert (task.sim.data.target[task.sim.seg, t + PLAN_STEPS + 1 : t + PLAN_STEPS + 6] != last[:, None]).any()

@@ -78,7 +78,7 @@ def saved_label(controller: str, search: dict | None) -> str:
     if controller not in PRESETS or not isinstance(search, dict):
         return label_of(controller)
     ran = {**dataclasses.asdict(SearchConfig()), **search}
-    changed = [f"{k}={ran.get(k)}" for k, v in dataclasses.asdict(preset(controller)).items() if ran.get(k) != v]
+    changed = [f"{k}={ran[k]}" for k, v in dataclasses.asdict(preset(controller)).items() if ran[k] != v]
     return f"{controller} ({', '.join(changed)})" if changed else controller
 
 
