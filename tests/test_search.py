@@ -10,6 +10,7 @@ from sb3_agc.search.mcts import gauss_newton_step
 from sb3_agc.search.tree import Trees, widen_limit
 from sb3_agc.sim.rollout import evaluate
 from sb3_agc.sim.segments import read_segment
+from sb3_agc.sim.warmup import shipped
 
 
 def test_widening_follows_the_formula():
@@ -175,6 +176,25 @@ def test_plans_warm_start_from_the_played_plan_shifted_by_one_step(task):
     assert (search.plans[:, 1] == 0).all()
     np.testing.assert_allclose(search.plans[:, 2], played)  # then the last played plan, shifted by one step
     assert (np.abs(np.diff(search.plans[:, 3:7], axis=2)) > 0).all()  # draws are plans, not one held offset
+
+
+def test_handover_centres_the_first_search_on_holding_the_estimated_last_warmup_steer(model, segment_files):
+    task = ControlTask.start(model, [read_segment(f) for f in segment_files[:3]])
+    config = preset("guided-mcts", simulations=4, wave=4, horizon=3, gradient_steps=0, gauss_newton=False, handover=True)
+    search = GuidedMCTS(config)
+    first = search.search(task)
+    held = shipped()(task.sim.data, task.sim.seg)[:, -1]  # the estimate of the warm-up's last steer, step 99
+    pid = task.expert_action()
+    assert (np.abs(held - pid) > 0.1).any()  # the PID asks for another steer at the handover
+    np.testing.assert_allclose(first.actions[:, 0], pid)  # the prior's own action first
+    np.testing.assert_allclose(first.actions[:, 1], held)  # then the plan that holds the car's steer
+    np.testing.assert_allclose(search.plans[:, 2], np.repeat((held - pid)[:, None], config.plan, axis=1))
+    np.testing.assert_allclose(GuidedMCTS(config.replace(handover=False)).search(task).actions[:, 1], pid)
+    task.step(first.action)
+    second = search.search(task)  # later searches warm-start from the played plan as before
+    assert not np.allclose(second.actions[:, 1], shipped()(task.sim.data, task.sim.seg)[:, -1])
+    with pytest.raises(AGCError, match="handover needs"):
+        preset("guided-mcts", handover=True, warmup_steers=False, warmup_offset=False)
 
 
 def test_carry_offers_the_last_searchs_best_plans_again_shifted_by_one_step(task):

@@ -64,6 +64,11 @@ class SearchConfig:
     :param warm_start: centre the root proposals on the prior's mean plus the offset from it that this root's previous
         search chose, and offer that previous plan as a candidate (after the prior's own action with
         ``include_prior``); the planner then keeps and refines a feed-forward offset across control steps
+    :param handover: with ``warm_start``, plans and ``warmup_steers``, the first control step's search is centred on
+        holding the steer the car holds, the estimate of the last warm-up steer (its offset from the prior's action,
+        held over the plan), instead of on the prior's action: at the handover the PID knows nothing of the steer the
+        simulator played (its warm-up error is 0, so it asks for about 0), and a search centred there cannot reach a
+        steer held far from 0 within one control step
     :param refine: after the first wave, centre the root's Gaussian draws on its best child so far, with half the
         sigma (a cross-entropy-style refinement of the root action within one search)
     :param plan: a root child is a plan: offsets from the prior's closed-loop action for this many steps (the prior's
@@ -132,6 +137,7 @@ class SearchConfig:
     warmup_offset: bool = False
     warmup_draws: int = 1
     warm_start: bool = False
+    handover: bool = False
     refine: bool = False
     plan: int = 0
     knots: int = 3
@@ -191,6 +197,10 @@ class SearchConfig:
             (self.warmup_offset or self.warmup_draws == 1, "warmup_draws draws warmup_offset's offsets: set both"),
             (self.smooth_cost >= 0 and self.variance_cost >= 0, "smooth_cost and variance_cost must be at least 0"),
             (self.leaf_value >= 0, "leaf_value must be at least 0"),
+            (
+                not self.handover or (self.warm_start and self.plan > 0 and self.warmup_steers),
+                "handover needs warm_start, plan > 0 and warmup_steers",
+            ),
             (self.carry >= 0, "carry must be at least 0"),
             (self.carry == 0 or (self.plan > 0 and self.warm_start), "carry needs plan > 0 and warm_start"),
             (self.gradient_steps >= 0, "gradient_steps must be at least 0"),

@@ -174,6 +174,9 @@ class GuidedMCTS:
         length = max(cfg.plan, 1)
         if cfg.warm_start and (self.previous is None or self.previous.shape != (roots, length)):
             self.previous = np.zeros((roots, length))
+            if cfg.handover and prior is not None and self.warmup is not None and task.sim.t == CONTROL_START_IDX:
+                held = self.warmup[:, len(self.draw_weights) // 2, -1]  # the estimate of the steer of step t - 1
+                self.previous[:] = (held - prior)[:, None]
         centre = self.previous if cfg.warm_start else np.zeros((roots, length))
         self.plans = np.zeros((*trees.action.shape, length))  # each node's offsets from the prior
         self.residuals = np.zeros((*trees.action.shape, 4 * levels if cfg.gauss_newton else 0))
