@@ -43,11 +43,12 @@ METHODS = [
     "guided-mcts-v6",
     "guided-mcts-v7",
     "guided-mcts-v8",
+    "guided-mcts-v9",
     "guided-mcts",
     "ablation-no-sampling",
     "ablation-no-rollouts",
 ]
-SWEEP = {  # the default's change from v8 reverted (0: v8), and half its gradient evaluations
+SWEEP = {  # the default's gradient evaluations: none (v8 with the handover) and half of them
     "gradient_steps": [0, 3],
 }
 

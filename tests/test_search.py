@@ -146,7 +146,7 @@ def test_settings_are_checked():
     assert preset("guided-mcts", prior="policy", rollout="policy", gradient_steps=0).rollout == "policy"
     with pytest.raises(AGCError, match="carry needs plan"):
         preset("guided-mcts", carry=2, warm_start=False)
-    assert PRESETS["guided-mcts"] == PRESETS["guided-mcts-v9"]  # the default, under its versioned name too
+    assert PRESETS["guided-mcts"] == PRESETS["guided-mcts-v10"]  # the default, under its versioned name too
     assert set(PRESETS) >= {
         "paper",
         "guided-mcts",
@@ -159,6 +159,7 @@ def test_settings_are_checked():
         "guided-mcts-v7",
         "guided-mcts-v8",
         "guided-mcts-v9",
+        "guided-mcts-v10",
         "mcts",
         "ablation-no-sampling",
         "ablation-no-rollouts",

@@ -318,7 +318,7 @@ def test_a_saved_search_is_labelled_by_how_it_differs_from_its_preset_now():
     assert saved_label("guided-mcts", dataclasses.asdict(preset("guided-mcts"))) == "guided-mcts"
     changed = dataclasses.asdict(preset("guided-mcts", temperature=0.1))
     assert saved_label("guided-mcts", changed) == "guided-mcts (temperature=0.1)"
-    # written before gradient_steps existed, by the default of then (v8) with --set carry=4
+    # written before gradient_steps and handover existed, by the default of then (v8) with --set carry=4
     old = {k: v for k, v in dataclasses.asdict(preset("guided-mcts-v8", carry=4)).items() if k != "gradient_steps"}
-    assert saved_label("guided-mcts", old) == "guided-mcts (carry=4, gradient_steps=0)"
+    assert saved_label("guided-mcts", old) == "guided-mcts (handover=False, carry=4, gradient_steps=0)"
     assert saved_label("pid", None) == "pid"

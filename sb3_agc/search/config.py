@@ -303,15 +303,23 @@ PRESETS["guided-mcts-v7"] = PRESETS["guided-mcts-v6"].replace(simulations=64, va
 # v7's steers already sit at the local minimum of the token variance (zoo_results/planning.md, session 24), so the
 # penalty mostly bent the plans away from the lowest expected cost.
 PRESETS["guided-mcts-v8"] = PRESETS["guided-mcts-v7"].replace(variance_cost=0.0)
-# The measured default (v9): v8 whose first wave's best plan is refined by 6 L-BFGS evaluations of its exact gradient
+# v9: v8 whose first wave's best plan is refined by 6 L-BFGS evaluations of its exact gradient
 # through the torch twin (gradient_steps), offered as the second wave's first child; 987 model rows per control step
 # and segment (v8's 771 plus 216). On training segments 00100-00103: 40.02 and 40.60 on seeds 0 and 1 against v8's 40.78
 # and 41.12; on all 100 evaluation segments 39.38, 0.464 of the PID, against v8's 40.08 on the same machine (better on
 # 72; a mean per-segment difference of -1.6% +- 0.4%).
 PRESETS["guided-mcts-v9"] = PRESETS["guided-mcts-v8"].replace(gradient_steps=6)
+# The measured default (v10): v9 whose first control step's search is centred on holding the estimated last warm-up
+# steer (handover) instead of on the PID's action, which at the handover is about 0 whatever the car steers. Same 987
+# rows. On train 00100-00103 39.31 against v9's 40.02; on session 16's 8 hard training segments 61.92 against 65.70 and
+# 67.70 (seeds 0 and 1; on 00203 49.89 against 71.56 and 94.99, where v9 stepped from the logged -1.20 to -0.65 at the
+# first control step); on 50 of the 100 evaluation segments (00000-00024, 00050-00074) 39.08 against v9's 39.05 on
+# the same 50 (better on 28, a mean per-segment difference of +0.2% +- 0.4%): a bumpless handover, null where the car
+# holds little steer at step 99, as most evaluation segments do.
+PRESETS["guided-mcts-v10"] = PRESETS["guided-mcts-v9"].replace(handover=True)
 # `guided-mcts` names the measured default under a name of its own too, so that results recorded under the versioned
 # name (zoo_results/planning-eval/guided-mcts-v7.jsonl) still say what they hold once the default moves on
-PRESETS["guided-mcts"] = PRESETS["guided-mcts-v9"]
+PRESETS["guided-mcts"] = PRESETS["guided-mcts-v10"]
 
 
 def preset(name: str, **changes) -> SearchConfig:
