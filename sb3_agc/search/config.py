@@ -67,8 +67,8 @@ class SearchConfig:
     :param handover: with ``warm_start``, plans and ``warmup_steers``, the first control step's search is centred on
         holding the steer the car holds, the estimate of the last warm-up steer (its offset from the prior's action,
         held over the plan), instead of on the prior's action: at the handover the PID knows nothing of the steer the
-        simulator played (its warm-up error is 0, so it asks for about 0), and a search centred there cannot reach a
-        steer held far from 0 within one control step
+        simulator played (its warm-up errors are the target's own steps; -0.22 on train 00203, where the car held -1.20),
+        and a search centred there cannot reach a steer held far from the PID's within one control step
     :param refine: after the first wave, centre the root's Gaussian draws on its best child so far, with half the
         sigma (a cross-entropy-style refinement of the root action within one search)
     :param plan: a root child is a plan: offsets from the prior's closed-loop action for this many steps (the prior's
@@ -310,7 +310,7 @@ PRESETS["guided-mcts-v8"] = PRESETS["guided-mcts-v7"].replace(variance_cost=0.0)
 # 72; a mean per-segment difference of -1.6% +- 0.4%).
 PRESETS["guided-mcts-v9"] = PRESETS["guided-mcts-v8"].replace(gradient_steps=6)
 # The measured default (v10): v9 whose first control step's search is centred on holding the estimated last warm-up
-# steer (handover) instead of on the PID's action, which at the handover is about 0 whatever the car steers. Same 987
+# steer (handover) instead of on the PID's action, which at the handover knows nothing of the steer held. Same 987
 # rows. On train 00100-00103 39.31 against v9's 40.02; on session 16's 8 hard training segments 61.92 against 65.70 and
 # 67.70 (seeds 0 and 1; on 00203 49.89 against 71.56 and 94.99, where v9 stepped from the logged -1.20 to -0.65 at the
 # first control step); on 50 of the 100 evaluation segments (00000-00024, 00050-00074) 39.08 against v9's 39.05 on
