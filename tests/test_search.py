@@ -62,6 +62,8 @@ def test_same_seed_same_actions(task):
 @pytest.mark.parametrize("name", ["paper", "guided-mcts"])
 def test_sigma_zero_plays_exactly_the_pid(model, segment_files, reference, name):
     config = preset(name, sigma=0.0, simulations=4, wave=4, depth=2, horizon=3)
+    if config.handover:  # the held plan is a candidate beside the draws: without it every candidate is the PID's
+        config = config.replace(handover=False)
     results = evaluate(model, segment_files[:2], lambda sim: Planner(sim, config))
     for r in results:
         assert r["total_cost"] == pytest.approx(reference["pid"][r["name"]]["total_cost"], abs=1e-9)

@@ -197,12 +197,12 @@ class SearchConfig:
             (self.warmup_offset or self.warmup_draws == 1, "warmup_draws draws warmup_offset's offsets: set both"),
             (self.smooth_cost >= 0 and self.variance_cost >= 0, "smooth_cost and variance_cost must be at least 0"),
             (self.leaf_value >= 0, "leaf_value must be at least 0"),
+            (self.carry >= 0, "carry must be at least 0"),
+            (self.carry == 0 or (self.plan > 0 and self.warm_start), "carry needs plan > 0 and warm_start"),
             (
                 not self.handover or (self.warm_start and self.plan > 0 and self.warmup_steers),
                 "handover needs warm_start, plan > 0 and warmup_steers",
             ),
-            (self.carry >= 0, "carry must be at least 0"),
-            (self.carry == 0 or (self.plan > 0 and self.warm_start), "carry needs plan > 0 and warm_start"),
             (self.gradient_steps >= 0, "gradient_steps must be at least 0"),
             (self.gradient_wave >= 1, "gradient_wave must be at least 1"),
             (self.gradient_steps == 0 or self.gauss_newton, "gradient_steps refines gauss_newton's plans: set both"),
@@ -313,8 +313,8 @@ PRESETS["guided-mcts-v9"] = PRESETS["guided-mcts-v8"].replace(gradient_steps=6)
 # steer (handover) instead of on the PID's action, which at the handover knows nothing of the steer held. Same 987
 # rows. On train 00100-00103 39.31 against v9's 40.02; on session 16's 8 hard training segments 61.92 against 65.70 and
 # 67.70 (seeds 0 and 1; on 00203 49.89 against 71.56 and 94.99, where v9 stepped from the logged -1.20 to -0.65 at the
-# first control step); on 50 of the 100 evaluation segments (00000-00024, 00050-00074) 39.08 against v9's 39.05 on
-# the same 50 (better on 28, a mean per-segment difference of +0.2% +- 0.4%): a bumpless handover, null where the car
+# first control step); on 60 of the 100 evaluation segments (00000-00029, 00050-00079) 37.77 against v9's 37.70 on
+# the same 60 (better on 32, a mean per-segment difference of +0.4% +- 0.35%): a bumpless handover, null where the car
 # holds little steer at step 99, as most evaluation segments do.
 PRESETS["guided-mcts-v10"] = PRESETS["guided-mcts-v9"].replace(handover=True)
 # `guided-mcts` names the measured default under a name of its own too, so that results recorded under the versioned
