@@ -174,7 +174,7 @@ class GuidedMCTS:
         length = max(cfg.plan, 1)
         if cfg.warm_start and (self.previous is None or self.previous.shape != (roots, length)):
             self.previous = np.zeros((roots, length))
-            if cfg.handover and prior is not None and self.warmup is not None and task.sim.t == CONTROL_START_IDX:
+            if cfg.handover and task.sim.t == CONTROL_START_IDX:  # its settings imply a prior and warm-up estimates
                 held = self.warmup[:, len(self.draw_weights) // 2, -1]  # the estimate of the steer of step t - 1
                 self.previous[:] = (held - prior)[:, None]
         centre = self.previous if cfg.warm_start else np.zeros((roots, length))
